@@ -1,0 +1,95 @@
+"""Navigation metrics, defined as in CrowdNav and the SoLo T-DIRL paper (docs/metrics.md says each in words).
+
+Per episode (from its :class:`~solonav.sim.world.Trajectory`):
+- outcome: success, collision or timeout (CrowdNav's termination);
+- time: the clock when the episode ended (CrowdNav's ``global_time``);
+- path_length: the robot's travelled distance (m);
+- discomfort_steps: steps whose closest robot-human gap (boundary to boundary, over the step) was below
+  ``discomfort_dist`` (0.2 m) and that did not end the episode (CrowdNav's ``Danger`` steps);
+- min_separation: the smallest robot-human gap over the episode (m; negative means contact);
+- invasions: entries of the robot into a person's social circle. A person's circle has the radius of their
+  resilient social distance (equation 7, from the crowd density at that instant); the robot is inside when
+  the gap between the robot's disc and the person's disc is below it; each outside-to-inside change counts
+  once (being inside at the start counts as one entry).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from solonav.sim.social import SocialDistanceConfig, resilient_social_distance
+from solonav.sim.world import Event, Trajectory
+
+
+@dataclass(frozen=True)
+class EpisodeMetrics:
+    outcome: str
+    time: float
+    steps: int
+    path_length: float
+    discomfort_steps: int
+    min_separation: float
+    invasions: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
+                   social: SocialDistanceConfig | None = None) -> int:
+    """Entries of the robot into people's social circles over a trajectory (see the module docstring)."""
+    social = social or SocialDistanceConfig()
+    n = traj.human_pos.shape[1]
+    if n == 0:
+        return 0
+    inside = np.zeros((len(traj.times), n), dtype=bool)
+    for t in range(len(traj.times)):
+        d_social = resilient_social_distance(traj.human_pos[t], traj.robot_pos[t][None], social)
+        gap = np.linalg.norm(traj.human_pos[t] - traj.robot_pos[t], axis=1) - human_radii - robot_radius
+        inside[t] = gap < d_social
+    entries = inside[0].astype(int) + (inside[1:] & ~inside[:-1]).sum(axis=0)
+    return int(entries.sum())
+
+
+def episode_metrics(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
+                    social: SocialDistanceConfig | None = None) -> EpisodeMetrics:
+    """The per-episode figures of one finished trajectory."""
+    final = traj.events[-1] if traj.events else Event.NOTHING
+    outcome = {Event.SUCCESS: "success", Event.COLLISION: "collision", Event.TIMEOUT: "timeout"}.get(final,
+                                                                                                      "unfinished")
+    path = float(np.sum(np.linalg.norm(np.diff(traj.robot_pos, axis=0), axis=1)))
+    discomfort = sum(1 for e in traj.events if e is Event.DISCOMFORT)
+    min_sep = float(traj.min_gaps.min()) if len(traj.min_gaps) and np.isfinite(traj.min_gaps).any() else np.inf
+    return EpisodeMetrics(outcome, float(traj.times[-1]), len(traj.events), path, discomfort, min_sep,
+                          invasion_count(traj, robot_radius, human_radii, social))
+
+
+def aggregate(episodes: list[EpisodeMetrics]) -> dict:
+    """The benchmark figures over many episodes (the keys ``solonav eval --json`` prints).
+
+    success/collision/timeout rates are fractions of all episodes; nav_time and path_length are means over
+    successful episodes (CrowdNav's convention for time); discomfort_freq is discomfort steps over all steps;
+    min_separation is the mean over episodes of each episode's smallest gap; invasion_rate is all entries over
+    the robot's total path length in all episodes (per metre).
+    """
+    n = len(episodes)
+    if n == 0:
+        raise ValueError("aggregate needs at least one episode")
+    outcomes = [e.outcome for e in episodes]
+    successes = [e for e in episodes if e.outcome == "success"]
+    total_steps = sum(e.steps for e in episodes)
+    total_path = sum(e.path_length for e in episodes)
+    seps = [e.min_separation for e in episodes if np.isfinite(e.min_separation)]
+    return {
+        "episodes": n,
+        "success_rate": outcomes.count("success") / n,
+        "collision_rate": outcomes.count("collision") / n,
+        "timeout_rate": outcomes.count("timeout") / n,
+        "nav_time": float(np.mean([e.time for e in successes])) if successes else None,
+        "path_length": float(np.mean([e.path_length for e in successes])) if successes else None,
+        "discomfort_freq": sum(e.discomfort_steps for e in episodes) / total_steps if total_steps else 0.0,
+        "min_separation": float(np.mean(seps)) if seps else None,
+        "invasion_rate": sum(e.invasions for e in episodes) / total_path if total_path > 0 else 0.0,
+    }

@@ -1,0 +1,104 @@
+"""Run episodes: one robot policy through scenes, serially or in parallel worker processes.
+
+Workers receive picklable factories (``functools.partial`` of a constructor), build their own world and
+policy once, and return per-episode results in the order of the episode list, so the numbers never depend on
+the number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+
+from solonav.eval.metrics import EpisodeMetrics, episode_metrics
+from solonav.sim.policy import RobotPolicy
+from solonav.sim.scenarios import make_scene
+from solonav.sim.world import Trajectory, World, WorldConfig
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode to run: a scenario case, identified CrowdNav's way, with scenario options."""
+
+    scenario: str
+    split: str
+    index: int
+    options: tuple = ()  # (key, value) pairs passed to the scenario factory
+
+
+@dataclass
+class EpisodeResult:
+    spec: EpisodeSpec
+    metrics: EpisodeMetrics
+    plan_time: float  # mean seconds per policy.act call
+    trajectory: Trajectory | None = None
+
+
+def run_episode(world: World, policy: RobotPolicy, spec: EpisodeSpec, *, known_map: bool = False,
+                keep_trajectory: bool = False) -> EpisodeResult:
+    """Reset ``world`` to the case ``spec``, drive ``policy`` until the episode ends, and measure it."""
+    scene = make_scene(spec.scenario, spec.split, spec.index, **dict(spec.options))
+    observation = world.reset(scene)
+    policy.reset(world.episode_info(known_map))
+    plan_seconds = 0.0
+    steps = 0
+    done = False
+    while not done:
+        t0 = time.perf_counter()
+        command = policy.act(observation)
+        plan_seconds += time.perf_counter() - t0
+        result = world.step(command)
+        observation, done = result.observation, result.done
+        steps += 1
+    traj = world.trajectory()
+    metrics = episode_metrics(traj, world.robot_config.radius, world.human_radius)
+    return EpisodeResult(spec, metrics, plan_seconds / max(steps, 1), traj if keep_trajectory else None)
+
+
+_worker: dict = {}
+
+
+def _init_worker(make_world: Callable[[], World], make_policy: Callable[[], RobotPolicy], known_map: bool) -> None:
+    _worker["world"] = make_world()
+    _worker["policy"] = make_policy()
+    _worker["known_map"] = known_map
+
+
+def _run_in_worker(spec: EpisodeSpec) -> EpisodeResult:
+    return run_episode(_worker["world"], _worker["policy"], spec, known_map=_worker["known_map"])
+
+
+def iter_episodes(make_policy: Callable[[], RobotPolicy], specs: Iterable[EpisodeSpec],
+                  config: WorldConfig | None = None, *, workers: int | None = None,
+                  known_map: bool = False) -> Iterator[EpisodeResult]:
+    """Yield each episode's result, in order, as it finishes; ``workers`` > 1 uses processes (default: cores)."""
+    specs = list(specs)
+    workers = os.cpu_count() or 1 if workers is None else workers
+    make_world = _WorldFactory(config)
+    if workers <= 1 or len(specs) < 2 * workers:
+        world, policy = make_world(), make_policy()
+        for spec in specs:
+            yield run_episode(world, policy, spec, known_map=known_map)
+        return
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    chunk = max(1, len(specs) // (workers * 8))
+    with ctx.Pool(workers, initializer=_init_worker, initargs=(make_world, make_policy, known_map)) as pool:
+        yield from pool.imap(_run_in_worker, specs, chunksize=chunk)
+
+
+def run_episodes(make_policy: Callable[[], RobotPolicy], specs: Iterable[EpisodeSpec],
+                 config: WorldConfig | None = None, *, workers: int | None = None,
+                 known_map: bool = False) -> list[EpisodeResult]:
+    """All results of :func:`iter_episodes`, as a list in the order of ``specs``."""
+    return list(iter_episodes(make_policy, specs, config, workers=workers, known_map=known_map))
+
+
+@dataclass(frozen=True)
+class _WorldFactory:
+    config: WorldConfig | None
+
+    def __call__(self) -> World:
+        return World(self.config)

@@ -1,0 +1,229 @@
+"""Scenarios: where the robot and the people start and go, and what static obstacles stand in the way.
+
+``circle_crossing`` and ``square_crossing`` reproduce CrowdNav's ``crowd_sim`` sampling draw for draw (test
+``tests/sim/test_scenarios.py`` checks all 1200 validation and test cases of CrowdNav's env.config). Their
+randomness is a local ``np.random.RandomState(seed)``, the same Mersenne-Twister stream as CrowdNav's
+``np.random.seed(seed)`` followed by ``np.random.random()`` draws, so no global state is touched.
+
+Seeds follow CrowdNav: validation case i has seed i, test case i seed 1000 + i, training case i seed 2000 + i.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
+from solonav.utils.validation import ConfigError, check_in, check_positive
+
+SPLIT_OFFSETS = {"val": 0, "test": 1000, "train": 2000}
+SPLIT_SIZES = {"val": 100, "test": 500, "train": 2**32 - 1 - 2000}
+
+
+class ScenarioError(RuntimeError):
+    """A scenario could not be generated (e.g. it cannot place its people within the retry budget)."""
+
+
+def case_seed(split: str, index: int) -> int:
+    """CrowdNav's seed for case ``index`` of ``split`` (val 0+i, test 1000+i, train 2000+i)."""
+    check_in("split", split, SPLIT_OFFSETS)
+    if not (0 <= int(index) < SPLIT_SIZES[split]):
+        raise ConfigError(f"case index must be in [0, {SPLIT_SIZES[split]}) for split {split!r}, got {index!r}")
+    return SPLIT_OFFSETS[split] + int(index)
+
+
+@dataclass(frozen=True)
+class GoalRegion:
+    """Where a person picks a new goal on arrival (for long scenes); sampled from the world's own generator."""
+
+    kind: str  # "circle" (opposite-ish point on a circle), "box" (uniform in a box), "points" (one of them)
+    params: tuple = ()
+
+    def sample(self, rng: np.random.Generator, position: np.ndarray) -> np.ndarray:
+        if self.kind == "circle":
+            (radius,) = self.params
+            angle = rng.uniform(0, 2 * np.pi)
+            return np.array([radius * np.cos(angle), radius * np.sin(angle)])
+        if self.kind == "box":
+            xmin, xmax, ymin, ymax = self.params
+            return np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax)])
+        if self.kind == "points":
+            points = np.asarray(self.params, dtype=float)
+            far = np.linalg.norm(points - position, axis=1) > 1.0
+            choices = points[far] if far.any() else points
+            return choices[rng.integers(len(choices))].copy()
+        raise ConfigError(f"goal region kind must be circle, box or points, got {self.kind!r}")
+
+
+@dataclass
+class Scene:
+    """One episode's initial layout; the world copies it at reset and never changes it."""
+
+    name: str
+    seed: int
+    robot_start: np.ndarray
+    robot_goal: np.ndarray
+    robot_heading: float
+    human_starts: np.ndarray  # (N, 2)
+    human_goals: np.ndarray  # (N, 2)
+    human_radii: np.ndarray  # (N,)
+    human_v_pref: np.ndarray  # (N,)
+    obstacles: ObstacleSet = field(default_factory=ObstacleSet)
+    bounds: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0)
+    goal_region: GoalRegion | None = None
+    groups: list[list[int]] = field(default_factory=list)  # walking groups (indices of humans)
+    queue: np.ndarray | None = None  # queue slots (K, 2) for a queueing scene, head first
+    extras: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.robot_start = np.asarray(self.robot_start, dtype=float)
+        self.robot_goal = np.asarray(self.robot_goal, dtype=float)
+        self.human_starts = np.asarray(self.human_starts, dtype=float).reshape(-1, 2)
+        self.human_goals = np.asarray(self.human_goals, dtype=float).reshape(-1, 2)
+        n = len(self.human_starts)
+        self.human_radii = np.broadcast_to(np.asarray(self.human_radii, dtype=float), (n,)).copy()
+        self.human_v_pref = np.broadcast_to(np.asarray(self.human_v_pref, dtype=float), (n,)).copy()
+        if self.human_goals.shape != self.human_starts.shape:
+            raise ConfigError(f"scene {self.name}: {len(self.human_goals)} goals for {n} humans")
+
+    @property
+    def n_humans(self) -> int:
+        return len(self.human_starts)
+
+
+@dataclass(frozen=True)
+class CrowdNavLayout:
+    """CrowdNav's env.config defaults for its two crossing scenarios."""
+
+    human_num: int = 5
+    circle_radius: float = 4.0
+    square_width: float = 10.0
+    human_radius: float = 0.3
+    human_v_pref: float = 1.0
+    robot_radius: float = 0.3
+    discomfort_dist: float = 0.2
+    max_tries: int = 10_000
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.human_num, int) or self.human_num < 0:
+            raise ConfigError(f"scenario.human_num must be a non-negative integer, got {self.human_num!r}")
+        for name in ("circle_radius", "square_width", "human_radius", "human_v_pref", "robot_radius"):
+            check_positive(f"scenario.{name}", getattr(self, name))
+        check_positive("scenario.discomfort_dist", self.discomfort_dist, allow_zero=True)
+
+
+def _place(draw: Callable[[], tuple[float, float]], clear: Callable[[float, float], bool], what: str,
+           max_tries: int) -> tuple[float, float]:
+    for _ in range(max_tries):
+        x, y = draw()
+        if clear(x, y):
+            return x, y
+    raise ScenarioError(f"could not place {what} after {max_tries} tries; the scene is too crowded "
+                        f"(reduce human_num or enlarge the scene)")
+
+
+def circle_crossing(seed: int, layout: CrowdNavLayout | None = None) -> Scene:
+    """CrowdNav's circle crossing: people start on a 4 m circle (with noise) and cross to the opposite point."""
+    layout = layout or CrowdNavLayout()
+    rs = np.random.RandomState(seed)
+    radius = layout.circle_radius
+    # Agents placed so far: (px, py, gx, gy, radius); the robot first.
+    placed = [(0.0, -radius, 0.0, radius, layout.robot_radius)]
+    starts, goals = [], []
+    for i in range(layout.human_num):
+        def draw() -> tuple[float, float]:
+            angle = rs.random_sample() * np.pi * 2
+            px_noise = (rs.random_sample() - 0.5) * layout.human_v_pref
+            py_noise = (rs.random_sample() - 0.5) * layout.human_v_pref
+            return radius * np.cos(angle) + px_noise, radius * np.sin(angle) + py_noise
+
+        def clear(px: float, py: float) -> bool:
+            for ax, ay, gx, gy, ar in placed:
+                min_dist = layout.human_radius + ar + layout.discomfort_dist
+                if np.linalg.norm((px - ax, py - ay)) < min_dist or np.linalg.norm((px - gx, py - gy)) < min_dist:
+                    return False
+            return True
+
+        px, py = _place(draw, clear, f"human {i} of circle_crossing (seed {seed})", layout.max_tries)
+        placed.append((px, py, -px, -py, layout.human_radius))
+        starts.append((px, py))
+        goals.append((-px, -py))
+    bound = radius + 2.0
+    return Scene("circle_crossing", seed, np.array([0.0, -radius]), np.array([0.0, radius]), np.pi / 2,
+                 np.array(starts).reshape(-1, 2), np.array(goals).reshape(-1, 2), layout.human_radius,
+                 layout.human_v_pref, bounds=(-bound, bound, -bound, bound), goal_region=GoalRegion("circle", (radius,)))
+
+
+def square_crossing(seed: int, layout: CrowdNavLayout | None = None) -> Scene:
+    """CrowdNav's square crossing: people start on one half of a 10 m square and cross to the other half."""
+    layout = layout or CrowdNavLayout()
+    rs = np.random.RandomState(seed)
+    width = layout.square_width
+    placed = [(0.0, -layout.circle_radius, 0.0, layout.circle_radius, layout.robot_radius)]
+    starts, goals = [], []
+    for i in range(layout.human_num):
+        sign = -1 if rs.random_sample() > 0.5 else 1
+
+        def clear_start(px: float, py: float) -> bool:
+            return all(np.linalg.norm((px - ax, py - ay)) >= layout.human_radius + ar + layout.discomfort_dist
+                       for ax, ay, _, _, ar in placed)
+
+        def clear_goal(gx: float, gy: float) -> bool:
+            return all(np.linalg.norm((gx - bx, gy - by)) >= layout.human_radius + ar + layout.discomfort_dist
+                       for _, _, bx, by, ar in placed)
+
+        px, py = _place(lambda s=sign: (rs.random_sample() * width * 0.5 * s, (rs.random_sample() - 0.5) * width),
+                        clear_start, f"human {i} start of square_crossing (seed {seed})", layout.max_tries)
+        gx, gy = _place(lambda s=sign: (rs.random_sample() * width * 0.5 * -s, (rs.random_sample() - 0.5) * width),
+                        clear_goal, f"human {i} goal of square_crossing (seed {seed})", layout.max_tries)
+        placed.append((px, py, gx, gy, layout.human_radius))
+        starts.append((px, py))
+        goals.append((gx, gy))
+    half = width / 2 + 1.0
+    return Scene("square_crossing", seed, np.array([0.0, -layout.circle_radius]),
+                 np.array([0.0, layout.circle_radius]), np.pi / 2, np.array(starts).reshape(-1, 2),
+                 np.array(goals).reshape(-1, 2), layout.human_radius, layout.human_v_pref,
+                 bounds=(-half, half, -half, half), goal_region=GoalRegion("box", (-width / 2, width / 2, -width / 2, width / 2)))
+
+
+SceneFactory = Callable[..., Scene]
+SCENARIOS: dict[str, SceneFactory] = {
+    "circle_crossing": circle_crossing,
+    "square_crossing": square_crossing,
+}
+
+
+def register_scenario(name: str, factory: SceneFactory) -> None:
+    """Make a scenario available by name to ``make_scene`` and the command line."""
+    SCENARIOS[name] = factory
+
+
+def make_scene(name: str, split: str = "test", index: int = 0, **options) -> Scene:
+    """Scene ``index`` of ``split`` for the scenario ``name`` (CrowdNav's seeding), with scenario options."""
+    _load_extra_scenarios()
+    check_in("scenario", name, SCENARIOS)
+    return SCENARIOS[name](case_seed(split, index), **options)
+
+
+def _load_extra_scenarios() -> None:
+    # Scenes with obstacles and social-force crowds live in their own module; importing it registers them.
+    import solonav.sim.scenes  # noqa: F401
+
+
+__all__ = [
+    "CircleObstacle",
+    "CrowdNavLayout",
+    "GoalRegion",
+    "ObstacleSet",
+    "PolygonObstacle",
+    "SCENARIOS",
+    "Scene",
+    "ScenarioError",
+    "case_seed",
+    "circle_crossing",
+    "make_scene",
+    "register_scenario",
+    "square_crossing",
+]

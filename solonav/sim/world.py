@@ -1,0 +1,329 @@
+"""The crowd world: a robot and people as discs, static obstacles, sensors, and CrowdNav's step semantics.
+
+One :meth:`World.step` follows CrowdNav's ``CrowdSim.step``:
+
+1. the humans' velocities for this step come from their policy, from the state at the current time (the robot
+   is among the agents they avoid only when it is visible);
+2. robot-human collision is checked continuously over the step: the closest distance between the discs while
+   both move at their velocities (the human's current velocity, the robot's command), and likewise against
+   every static obstacle;
+3. the outcome, in CrowdNav's order of precedence: timeout (the clock has reached ``time_limit - 1`` s before
+   the step, CrowdNav's rule), collision, success (the robot's end position within one robot radius of its
+   goal), discomfort (closest human gap below ``discomfort_dist``), nothing;
+4. everyone moves and the clock advances by ``time_step``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from solonav.sim.geometry import point_segment_distance
+from solonav.sim.humans import HumanPolicy, make_human_policy
+from solonav.sim.obstacles import ObstacleSet
+from solonav.sim.orca import ORCAParams
+from solonav.sim.robot import (
+    ActionVW,
+    ActionXY,
+    Command,
+    RobotConfig,
+    RobotMotion,
+    apply_command,
+    validate_command,
+)
+from solonav.sim.scenarios import Scene
+from solonav.sim.sensors import Lidar, LidarConfig, LidarScan, PeopleTracker, PeopleTracks, TrackerConfig
+from solonav.utils.validation import ConfigError, check_in, check_positive
+
+
+@dataclass(frozen=True)
+class HumanConfig:
+    """How the people move: ``orca`` (CrowdNav) or ``social_force``; optionally a new goal on arrival."""
+
+    policy: str = "orca"
+    orca: ORCAParams = field(default_factory=ORCAParams)
+    new_goal_on_arrival: bool = False
+
+    def __post_init__(self) -> None:
+        check_in("humans.policy", self.policy, ("orca", "social_force"))
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything about the world except the scene; defaults are CrowdNav's env.config."""
+
+    time_step: float = 0.25
+    time_limit: float = 25.0
+    discomfort_dist: float = 0.2
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    humans: HumanConfig = field(default_factory=HumanConfig)
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+
+    def __post_init__(self) -> None:
+        check_positive("world.time_step", self.time_step)
+        check_positive("world.time_limit", self.time_limit)
+        check_positive("world.discomfort_dist", self.discomfort_dist, allow_zero=True)
+        if self.time_limit <= 1.0:
+            raise ConfigError(f"world.time_limit must exceed 1 s (CrowdNav stops at time_limit - 1), "
+                              f"got {self.time_limit!r}")
+
+
+class Event(enum.Enum):
+    """What a step ended in."""
+
+    NOTHING = "nothing"
+    DISCOMFORT = "discomfort"
+    SUCCESS = "success"
+    COLLISION = "collision"
+    TIMEOUT = "timeout"
+
+    @property
+    def terminal(self) -> bool:
+        return self in (Event.SUCCESS, Event.COLLISION, Event.TIMEOUT)
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """The robot's own state, as its policy knows it."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    heading: float
+    goal: np.ndarray
+    radius: float
+    v_pref: float
+    kinematics: str
+    v: float = 0.0
+    w: float = 0.0
+
+
+@dataclass(frozen=True)
+class HumanStates:
+    """Ground-truth observable states of the people (CrowdNav's ObservableState): what an oracle robot sees."""
+
+    ids: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    radii: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+
+class Observation:
+    """What the robot senses at one instant. ``scan`` and ``people`` are computed on first access."""
+
+    def __init__(self, world: World) -> None:
+        self.time = world.time
+        self.step_index = world.step_index
+        self.robot = RobotState(world.robot_pos.copy(), world.robot_vel.copy(), world.robot_heading,
+                                world.robot_goal.copy(), world.robot_config.radius, world.robot_config.v_pref,
+                                world.robot_config.kinematics, world.motion.v, world.motion.w)
+        self.humans = HumanStates(world.human_ids.copy(), world.human_pos.copy(), world.human_vel.copy(),
+                                  world.human_radius.copy())
+        self._lidar = world.lidar
+        self._tracker = world.tracker
+        self._obstacles = world.obstacles
+        self._seed = (world.scene.seed, world.step_index)
+
+    @cached_property
+    def scan(self) -> LidarScan:
+        rng = np.random.default_rng((*self._seed, 1))
+        return self._lidar.scan(self.robot.position, self.robot.heading, self.humans.positions,
+                                self.humans.radii, self._obstacles, rng)
+
+    @cached_property
+    def people(self) -> PeopleTracks:
+        rng = np.random.default_rng((*self._seed, 2))
+        return self._tracker.track(self.robot.position, self.robot.heading, self.humans.positions,
+                                   self.humans.velocities, self.humans.ids, rng)
+
+
+@dataclass(frozen=True)
+class EpisodeInfo:
+    """What a robot policy is told when an episode starts: its body, the clock, and any known static map."""
+
+    time_step: float
+    robot: RobotConfig
+    static_map: ObstacleSet | None = None
+
+
+@dataclass
+class StepResult:
+    """The outcome of one step (Gymnasium-like: observation, event, done, info)."""
+
+    observation: Observation
+    event: Event
+    done: bool
+    min_gap: float  # smallest robot-human gap during the step (boundary to boundary, < 0 on contact)
+    info: dict
+
+
+@dataclass
+class Trajectory:
+    """Every agent's recorded states, one row per time (T + 1 rows for T steps)."""
+
+    times: np.ndarray
+    robot_pos: np.ndarray  # (T+1, 2)
+    robot_vel: np.ndarray  # (T+1, 2)
+    robot_heading: np.ndarray  # (T+1,)
+    human_pos: np.ndarray  # (T+1, N, 2)
+    human_vel: np.ndarray  # (T+1, N, 2)
+    human_goal: np.ndarray  # (T+1, N, 2)
+    commands: np.ndarray  # (T, 2) the commands as given
+    min_gaps: np.ndarray  # (T,) smallest robot-human gap during each step
+    events: list[Event]
+
+
+class World:
+    """A crowd world built from a :class:`WorldConfig` and reset to a :class:`Scene` each episode."""
+
+    def __init__(self, config: WorldConfig | None = None, human_policy: HumanPolicy | None = None) -> None:
+        self.config = config or WorldConfig()
+        self.robot_config = self.config.robot
+        self.time_step = self.config.time_step
+        if human_policy is None:
+            options = {}
+            if self.config.humans.policy == "orca":
+                options = {k: getattr(self.config.humans.orca, k) for k in ORCAParams.__dataclass_fields__}
+            human_policy = make_human_policy(self.config.humans.policy, **options)
+        self.human_policy = human_policy
+        self.lidar = Lidar(self.config.lidar)
+        self.tracker = PeopleTracker(self.config.tracker)
+        self.scene: Scene | None = None
+
+    # --- episode control ---------------------------------------------------------------------------
+    def reset(self, scene: Scene) -> Observation:
+        """Place everyone as ``scene`` says, at rest, and return the first observation."""
+        self.scene = scene
+        self.obstacles: ObstacleSet = scene.obstacles
+        self.rng = np.random.default_rng(scene.seed)
+        self.time = 0.0
+        self.step_index = 0
+        self.done = False
+        self.robot_pos = scene.robot_start.astype(float).copy()
+        self.robot_goal = scene.robot_goal.astype(float).copy()
+        self.robot_heading = float(scene.robot_heading)
+        self.robot_vel = np.zeros(2)
+        self.motion = RobotMotion.at_rest(self.robot_heading)
+        n = scene.n_humans
+        self.human_ids = np.arange(n)
+        self.human_pos = scene.human_starts.astype(float).copy()
+        self.human_goal = scene.human_goals.astype(float).copy()
+        self.human_vel = np.zeros((n, 2))
+        self.human_radius = scene.human_radii.astype(float).copy()
+        self.human_v_pref = scene.human_v_pref.astype(float).copy()
+        self.human_reach_time = np.full(n, np.nan)
+        self.human_policy.reset(self)
+        self._frames: list[tuple] = []
+        self._commands: list[tuple[float, float]] = []
+        self._gaps: list[float] = []
+        self._events: list[Event] = []
+        self._record()
+        return Observation(self)
+
+    def episode_info(self, known_map: bool = False) -> EpisodeInfo:
+        """The start-of-episode information for a robot policy; the static map only if it is ``known``."""
+        return EpisodeInfo(self.time_step, self.robot_config, self.obstacles if known_map else None)
+
+    def observe(self) -> Observation:
+        return Observation(self)
+
+    def _record(self) -> None:
+        self._frames.append((self.time, self.robot_pos.copy(), self.robot_vel.copy(), self.robot_heading,
+                             self.human_pos.copy(), self.human_vel.copy(), self.human_goal.copy()))
+
+    # --- one step ----------------------------------------------------------------------------------
+    def step(self, command: Command | tuple[float, float]) -> StepResult:
+        """Advance the world by one time step under the robot's ``command``."""
+        if self.scene is None:
+            raise RuntimeError("World.step called before World.reset")
+        if self.done:
+            raise RuntimeError("World.step called after the episode ended; call reset")
+        cfg = self.config
+        dt = self.time_step
+        command = validate_command(command, self.robot_config.kinematics)
+        motion = apply_command(self.robot_config, command, self.robot_heading, self.motion, dt)
+        human_vel_next = self.human_policy.velocities(self) if len(self.human_pos) else np.zeros((0, 2))
+
+        # Continuous robot-human check in the robot's frame, as CrowdNav: the relative motion over the step.
+        if len(self.human_pos):
+            rel = self.human_pos - self.robot_pos
+            rel_end = rel + (self.human_vel - motion.velocity) * dt
+            gaps = point_segment_distance(np.zeros(2), rel, rel_end) - self.human_radius - self.robot_config.radius
+            collision_idx = np.flatnonzero(gaps < 0)
+            min_gap = float(gaps.min())
+        else:
+            min_gap, collision_idx = math.inf, np.zeros(0, int)
+        human_collision = len(collision_idx) > 0
+        end_pos = self.robot_pos + motion.velocity * dt
+        obstacle_gap = (self.obstacles.swept_disc_clearance(self.robot_pos, end_pos, self.robot_config.radius)
+                        if len(self.obstacles) else math.inf)
+        reaching_goal = float(np.linalg.norm(end_pos - self.robot_goal)) < self.robot_config.radius
+
+        info: dict = {}
+        if self.time >= cfg.time_limit - 1:
+            event = Event.TIMEOUT
+        elif human_collision or obstacle_gap < 0:
+            event = Event.COLLISION
+            info["with"] = f"human {int(collision_idx[0])}" if human_collision else "obstacle"
+        elif reaching_goal:
+            event = Event.SUCCESS
+        elif min_gap < cfg.discomfort_dist:
+            event = Event.DISCOMFORT
+        else:
+            event = Event.NOTHING
+
+        # Everyone moves.
+        self.robot_pos = end_pos
+        self.robot_vel = motion.velocity
+        self.robot_heading = motion.heading
+        self.motion = motion
+        if len(self.human_pos):
+            self.human_pos = self.human_pos + human_vel_next * dt
+            self.human_vel = human_vel_next
+        self.time += dt
+        self.step_index += 1
+        self._after_move()
+        self._commands.append(tuple(command))
+        self._gaps.append(min_gap)
+        self._events.append(event)
+        self._record()
+        self.done = event.terminal
+        return StepResult(Observation(self), event, self.done, min_gap, info)
+
+    def _after_move(self) -> None:
+        if not len(self.human_pos):
+            return
+        arrived = np.linalg.norm(self.human_pos - self.human_goal, axis=1) < self.human_radius
+        first = arrived & np.isnan(self.human_reach_time)
+        self.human_reach_time[first] = self.time
+        region = self.scene.goal_region
+        if self.config.humans.new_goal_on_arrival and region is not None:
+            for i in np.flatnonzero(arrived):
+                self.human_goal[i] = region.sample(self.rng, self.human_pos[i])
+        update = getattr(self.human_policy, "after_step", None)
+        if update is not None:
+            update(self)
+
+    # --- results -----------------------------------------------------------------------------------
+    def trajectory(self) -> Trajectory:
+        """The episode so far as arrays."""
+        t, rp, rv, rh, hp, hv, hg = zip(*self._frames, strict=True)
+        n = len(self.human_ids)
+        return Trajectory(
+            times=np.array(t), robot_pos=np.array(rp), robot_vel=np.array(rv), robot_heading=np.array(rh),
+            human_pos=np.array(hp).reshape(len(t), n, 2), human_vel=np.array(hv).reshape(len(t), n, 2),
+            human_goal=np.array(hg).reshape(len(t), n, 2),
+            commands=np.array(self._commands, dtype=float).reshape(-1, 2),
+            min_gaps=np.array(self._gaps, dtype=float), events=list(self._events),
+        )
+
+
+__all__ = ["ActionVW", "ActionXY", "EpisodeInfo", "Event", "HumanConfig", "Observation", "StepResult", "Trajectory", "World",
+           "WorldConfig"]
