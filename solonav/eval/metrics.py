@@ -8,9 +8,11 @@ Per episode (from its :class:`~solonav.sim.world.Trajectory`):
   ``discomfort_dist`` (0.2 m) and that did not end the episode (CrowdNav's ``Danger`` steps);
 - min_separation: the smallest robot-human gap over the episode (m; negative means contact);
 - invasions: entries of the robot into a person's social circle. A person's circle has the radius of their
-  resilient social distance (equation 7, from the crowd density at that instant); the robot is inside when
-  the gap between the robot's disc and the person's disc is below it; each outside-to-inside change counts
-  once (being inside at the start counts as one entry).
+  resilient social distance (equation 7, from the density of the other people at that instant); the robot is
+  inside when the gap between the robot's disc and the person's disc is below it; each outside-to-inside
+  change counts once (being inside at the start counts as one entry). The robot itself is left out of the
+  density here: counted, it would shrink the circle from 1.53 m to 0.57 m exactly as the robot comes within
+  2 m, so that a robot 2.0-2.13 m away would be "inside" and one 1.2-2.0 m away "outside".
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from solonav.sim.social import SocialDistanceConfig, resilient_social_distance
+from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
 from solonav.sim.world import Event, Trajectory
 
 
@@ -44,11 +46,12 @@ def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarra
     n = traj.human_pos.shape[1]
     if n == 0:
         return 0
-    inside = np.zeros((len(traj.times), n), dtype=bool)
-    for t in range(len(traj.times)):
-        d_social = resilient_social_distance(traj.human_pos[t], traj.robot_pos[t][None], social)
-        gap = np.linalg.norm(traj.human_pos[t] - traj.robot_pos[t], axis=1) - human_radii - robot_radius
-        inside[t] = gap < d_social
+    pos = traj.human_pos  # (T, N, 2)
+    pairwise = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)  # (T, N, N)
+    rho = 1.0 + (pairwise <= social.density_radius).sum(axis=2) - 1  # minus the person themself
+    d_social = social_distance_from_density(rho, social)
+    gap = np.linalg.norm(pos - traj.robot_pos[:, None], axis=-1) - human_radii - robot_radius
+    inside = gap < d_social
     entries = inside[0].astype(int) + (inside[1:] & ~inside[:-1]).sum(axis=0)
     return int(entries.sum())
 

@@ -74,7 +74,7 @@ def validate_command(command: object, kinematics: str) -> Command:
         raise ConfigError(f"a {kinematics} robot takes {expected.__name__}, got {type(command).__name__}")
     try:
         values = [float(c) for c in command]  # type: ignore[union-attr]
-    except TypeError:
+    except (TypeError, ValueError):
         raise ConfigError(f"command must be a pair of numbers ({expected.__name__}), got {command!r}") from None
     if len(values) != 2:
         raise ConfigError(f"command must have 2 components ({expected.__name__}), got {command!r}")

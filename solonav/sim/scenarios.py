@@ -10,6 +10,7 @@ Seeds follow CrowdNav: validation case i has seed i, test case i seed 1000 + i, 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -124,9 +125,20 @@ def _place(draw: Callable[[], tuple[float, float]], clear: Callable[[float, floa
                         f"(reduce human_num or enlarge the scene)")
 
 
-def circle_crossing(seed: int, layout: CrowdNavLayout | None = None) -> Scene:
-    """CrowdNav's circle crossing: people start on a 4 m circle (with noise) and cross to the opposite point."""
+def _layout(layout: CrowdNavLayout | None, overrides: dict) -> CrowdNavLayout:
     layout = layout or CrowdNavLayout()
+    if overrides:
+        known = sorted(CrowdNavLayout.__dataclass_fields__)
+        unknown = sorted(set(overrides) - set(known))
+        if unknown:
+            raise ConfigError(f"unknown scenario option(s) {unknown}; known: {known}")
+        layout = dataclasses.replace(layout, **overrides)
+    return layout
+
+
+def circle_crossing(seed: int, layout: CrowdNavLayout | None = None, **overrides) -> Scene:
+    """CrowdNav's circle crossing: people start on a 4 m circle (with noise) and cross to the opposite point."""
+    layout = _layout(layout, overrides)
     rs = np.random.RandomState(seed)
     radius = layout.circle_radius
     # Agents placed so far: (px, py, gx, gy, radius); the robot first.
@@ -153,12 +165,13 @@ def circle_crossing(seed: int, layout: CrowdNavLayout | None = None) -> Scene:
     bound = radius + 2.0
     return Scene("circle_crossing", seed, np.array([0.0, -radius]), np.array([0.0, radius]), np.pi / 2,
                  np.array(starts).reshape(-1, 2), np.array(goals).reshape(-1, 2), layout.human_radius,
-                 layout.human_v_pref, bounds=(-bound, bound, -bound, bound), goal_region=GoalRegion("circle", (radius,)))
+                 layout.human_v_pref, bounds=(-bound, bound, -bound, bound),
+                 goal_region=GoalRegion("circle", (radius,)))
 
 
-def square_crossing(seed: int, layout: CrowdNavLayout | None = None) -> Scene:
+def square_crossing(seed: int, layout: CrowdNavLayout | None = None, **overrides) -> Scene:
     """CrowdNav's square crossing: people start on one half of a 10 m square and cross to the other half."""
-    layout = layout or CrowdNavLayout()
+    layout = _layout(layout, overrides)
     rs = np.random.RandomState(seed)
     width = layout.square_width
     placed = [(0.0, -layout.circle_radius, 0.0, layout.circle_radius, layout.robot_radius)]
@@ -185,7 +198,8 @@ def square_crossing(seed: int, layout: CrowdNavLayout | None = None) -> Scene:
     return Scene("square_crossing", seed, np.array([0.0, -layout.circle_radius]),
                  np.array([0.0, layout.circle_radius]), np.pi / 2, np.array(starts).reshape(-1, 2),
                  np.array(goals).reshape(-1, 2), layout.human_radius, layout.human_v_pref,
-                 bounds=(-half, half, -half, half), goal_region=GoalRegion("box", (-width / 2, width / 2, -width / 2, width / 2)))
+                 bounds=(-half, half, -half, half),
+                 goal_region=GoalRegion("box", (-width / 2, width / 2, -width / 2, width / 2)))
 
 
 SceneFactory = Callable[..., Scene]

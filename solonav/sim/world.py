@@ -325,5 +325,5 @@ class World:
         )
 
 
-__all__ = ["ActionVW", "ActionXY", "EpisodeInfo", "Event", "HumanConfig", "Observation", "StepResult", "Trajectory", "World",
-           "WorldConfig"]
+__all__ = ["ActionVW", "ActionXY", "EpisodeInfo", "Event", "HumanConfig", "Observation", "StepResult", "Trajectory",
+           "World", "WorldConfig"]

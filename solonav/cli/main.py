@@ -1,0 +1,227 @@
+"""``solonav``: evaluate robot policies in the crowd simulator, render episodes, run the default demo."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+from solonav.utils.validation import ConfigError
+
+SPLITS = ("val", "test", "train")
+
+
+def _world_config(args: argparse.Namespace):
+    """A WorldConfig from --config (YAML) and the command-line overrides."""
+    from solonav.sim.robot import RobotConfig
+    from solonav.sim.world import HumanConfig, WorldConfig
+    from solonav.utils.validation import config_from_dict
+
+    config = WorldConfig()
+    if getattr(args, "config", None):
+        import yaml
+
+        path = Path(args.config)
+        if not path.is_file():
+            raise ConfigError(f"--config: no such file {str(path)!r}")
+        data = yaml.safe_load(path.read_text()) or {}
+        if not isinstance(data, dict):
+            raise ConfigError(f"--config: {path} must hold a mapping of WorldConfig fields, got {type(data).__name__}")
+        config = config_from_dict(WorldConfig, data)
+    robot = config.robot
+    if args.kinematics == "unicycle" and robot.kinematics != "unicycle":
+        robot = RobotConfig.fetch(robot.visible)
+    if args.visible:
+        robot = dataclasses.replace(robot, visible=True)
+    humans = config.humans
+    human_policy = args.human_policy or _scenario_human_policy(args.scenario)
+    if human_policy:
+        humans = HumanConfig(policy=human_policy, orca=humans.orca,
+                             new_goal_on_arrival=humans.new_goal_on_arrival or human_policy == "social_force")
+    return dataclasses.replace(config, robot=robot, humans=humans)
+
+
+def _scenario_human_policy(scenario: str) -> str | None:
+    from solonav.sim.scenarios import make_scene
+
+    return make_scene(scenario, "test", 0).extras.get("human_policy")
+
+
+def _policy_options(args: argparse.Namespace) -> dict:
+    if args.safety_space is not None:
+        if args.policy != "orca":
+            raise ConfigError(f"--safety-space applies to the orca policy only, not {args.policy!r}")
+        return {"safety_space": args.safety_space}
+    return {}
+
+
+def _specs(args: argparse.Namespace):
+    from solonav.eval.runner import EpisodeSpec
+
+    options = (("human_num", args.humans),) if args.humans is not None else ()
+    if args.episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
+    return [EpisodeSpec(args.scenario, args.split, args.start + i, options) for i in range(args.episodes)]
+
+
+def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
+    from solonav.policies import POLICIES
+    from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
+
+    _load_extra_scenarios()
+    p.add_argument("--policy", default="orca", choices=sorted(POLICIES), help="robot policy")
+    p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
+    p.add_argument("--split", default="test", choices=SPLITS, help="CrowdNav seeds: val 0+i, test 1000+i, train 2000+i")
+    p.add_argument("--episodes", type=int, default=episodes, help="number of cases, from --start")
+    p.add_argument("--start", type=int, default=0, help="first case index")
+    p.add_argument("--humans", type=int, default=None, help="number of humans (scenario default otherwise)")
+    p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
+    p.add_argument("--safety-space", type=float, default=None, help="ORCA robot safety space (m)")
+    p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
+    p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
+    p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from solonav.eval.metrics import aggregate
+    from solonav.eval.runner import iter_episodes
+    from solonav.policies import policy_factory
+
+    config = _world_config(args)
+    factory = policy_factory(args.policy, **_policy_options(args))
+    specs = _specs(args)
+    t0 = time.perf_counter()
+    results = []
+    for result in _progress(iter_episodes(factory, specs, config, workers=args.workers), len(specs), args):
+        results.append(result)
+    wall = time.perf_counter() - t0
+    summary = aggregate([r.metrics for r in results])
+    summary.update(policy=args.policy, scenario=args.scenario, split=args.split, visible=config.robot.visible,
+                   plan_time_ms=1000 * sum(r.plan_time for r in results) / len(results), wall_time_s=wall)
+    if args.safety_space is not None:
+        summary["safety_space"] = args.safety_space
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_summary(summary)
+    return 0
+
+
+def _progress(iterable, total: int, args: argparse.Namespace):
+    if args.json or not sys.stderr.isatty():
+        return iterable
+    from tqdm import tqdm
+
+    return tqdm(iterable, total=total, desc="episodes", unit="ep")
+
+
+def _print_summary(summary: dict) -> None:
+    def fmt(value) -> str:
+        if value is None:
+            return "-"
+        return f"{value:.4f}" if isinstance(value, float) else str(value)
+
+    width = max(len(k) for k in summary)
+    for key, value in summary.items():
+        print(f"{key:<{width}}  {fmt(value)}")
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from solonav.eval.plots import animate_episode, plot_episode
+    from solonav.eval.runner import EpisodeSpec, run_episode
+    from solonav.policies import policy_factory
+    from solonav.sim.scenarios import make_scene
+    from solonav.sim.world import World
+
+    config = _world_config(args)
+    options = (("human_num", args.humans),) if args.humans is not None else ()
+    spec = EpisodeSpec(args.scenario, args.split, args.index, options)
+    result = run_episode(World(config), policy_factory(args.policy, **_policy_options(args))(), spec,
+                         keep_trajectory=True)
+    scene = make_scene(args.scenario, args.split, args.index, **dict(options))
+    title = f"{args.policy} on {args.scenario} {args.split} case {args.index}: {result.metrics.outcome}"
+    png = plot_episode(result.trajectory, scene, args.out, robot_radius=config.robot.radius, title=title)
+    print(f"wrote {png}")
+    if args.gif:
+        gif = animate_episode(result.trajectory, scene, args.gif, robot_radius=config.robot.radius)
+        print(f"wrote {gif}")
+    print(json.dumps(result.metrics.to_dict()))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The README's main job: the ORCA robot on CrowdNav's 500 circle-crossing test cases, both settings."""
+    from solonav.eval.metrics import aggregate
+    from solonav.eval.runner import EpisodeSpec, run_episodes
+    from solonav.policies import policy_factory
+    from solonav.sim.robot import RobotConfig
+    from solonav.sim.world import WorldConfig
+
+    specs = [EpisodeSpec("circle_crossing", "test", i) for i in range(args.episodes)]
+    rows = []
+    for visible, safety in ((False, 0.0), (True, 0.15)):
+        config = WorldConfig(robot=RobotConfig(visible=visible))
+        t0 = time.perf_counter()
+        results = run_episodes(policy_factory("orca", safety_space=safety), specs, config, workers=args.workers)
+        summary = aggregate([r.metrics for r in results])
+        summary.update(visible=visible, safety_space=safety, wall_time_s=time.perf_counter() - t0)
+        rows.append(summary)
+    print(f"ORCA robot on CrowdNav circle_crossing, {args.episodes} test cases (CrowdNav published: "
+          "invisible 0.43 success / 10.86 s; visible with safety space 0.15: 0.99 / 12.29 s)")
+    header = ("visible", "safety", "success", "collision", "timeout", "time_s", "path_m", "discomfort", "invasion/m")
+    print("  ".join(f"{h:>10}" for h in header))
+    for r in rows:
+        cells = (r["visible"], r["safety_space"], r["success_rate"], r["collision_rate"], r["timeout_rate"],
+                 r["nav_time"], r["path_length"], r["discomfort_freq"], r["invasion_rate"])
+        print("  ".join(f"{c:>10.3f}" if isinstance(c, float) else f"{c!s:>10}" for c in cells))
+    render = argparse.Namespace(policy="orca", scenario="circle_crossing", split="test", index=args.index,
+                                humans=None, visible=True, safety_space=0.15, kinematics="holonomic",
+                                human_policy=None, config=None, out=str(Path(args.out_dir) / "demo.png"),
+                                gif=str(Path(args.out_dir) / "demo.gif"))
+    return cmd_render(render)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from solonav import __version__
+
+    parser = argparse.ArgumentParser(prog="solonav", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"solonav {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("eval", help="evaluate a robot policy on scenario cases and print metrics")
+    _add_episode_args(p, episodes=500)
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("render", help="run one episode and write its trajectory picture (PNG) and animation")
+    _add_episode_args(p, episodes=1)
+    p.add_argument("--index", type=int, default=0, help="case index")
+    p.add_argument("--out", default="out/episode.png", help="PNG path")
+    p.add_argument("--gif", default=None, help="GIF (or .mp4) path for an animation")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("demo", help="the default job: ORCA on CrowdNav's circle-crossing test cases, with pictures")
+    p.add_argument("--episodes", type=int, default=500)
+    p.add_argument("--index", type=int, default=0, help="case drawn as PNG and GIF")
+    p.add_argument("--out-dir", default="out")
+    p.add_argument("--workers", type=int, default=None)
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"solonav {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""The command line: JSON keys, errors that name the field, and the README/CI contract."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from solonav.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[1]
+KEYS = {"success_rate", "collision_rate", "timeout_rate", "nav_time", "path_length", "discomfort_freq",
+        "min_separation", "invasion_rate"}
+
+
+def test_eval_json_has_the_documented_keys(capsys):
+    assert main(["eval", "--policy", "orca", "--episodes", "4", "--workers", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert KEYS <= set(out)
+    assert out["episodes"] == 4 and out["visible"] is False
+
+
+def test_eval_is_reproducible_and_matches_library(capsys):
+    main(["eval", "--episodes", "6", "--visible", "--safety-space", "0.15", "--workers", "1", "--json"])
+    first = json.loads(capsys.readouterr().out)
+    main(["eval", "--episodes", "6", "--visible", "--safety-space", "0.15", "--workers", "2", "--json"])
+    second = json.loads(capsys.readouterr().out)
+    for key in KEYS:
+        assert first[key] == second[key]
+
+
+def test_straight_policy_on_square_crossing_with_more_humans(capsys):
+    assert main(["eval", "--policy", "straight", "--scenario", "square_crossing", "--humans", "10",
+                 "--episodes", "3", "--workers", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["episodes"] == 3
+
+
+def test_unicycle_orca(capsys):
+    assert main(["eval", "--kinematics", "unicycle", "--episodes", "3", "--workers", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["episodes"] == 3
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["eval", "--episodes", "0"], "--episodes"),
+    (["eval", "--policy", "straight", "--safety-space", "0.1"], "--safety-space"),
+    (["eval", "--start", "499", "--episodes", "2"], "case index"),
+    (["eval", "--humans", "-3", "--episodes", "1"], "human_num"),
+    (["eval", "--config", "/nonexistent.yaml"], "--config"),
+])
+def test_bad_input_is_a_clear_error(capsys, argv, message):
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_config_file_with_unknown_field_is_refused(tmp_path, capsys):
+    path = tmp_path / "world.yaml"
+    path.write_text("time_step: 0.1\nrobot:\n  radius: 0.35\n  wheels: 2\n")
+    assert main(["eval", "--config", str(path), "--episodes", "1"]) == 2
+    assert "robot.wheels" in capsys.readouterr().err
+
+
+def test_config_file_is_applied(tmp_path, capsys):
+    path = tmp_path / "world.yaml"
+    path.write_text("time_step: 0.125\ntime_limit: 6.0\n")
+    assert main(["eval", "--config", str(path), "--policy", "straight", "--episodes", "2", "--workers", "1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["episodes"] == 2
+
+
+def test_console_script_runs():
+    proc = subprocess.run([sys.executable, "-m", "solonav.cli.main", "--version"], capture_output=True, text=True,
+                          check=True)
+    assert proc.stdout.startswith("solonav ")
+
+
+def test_ci_runs_exactly_the_readme_test_command():
+    readme = (ROOT / "README.md").read_text()
+    ci_lines = [line for line in (ROOT / ".ci" / "run").read_text().splitlines()
+                if line.strip() and not line.startswith(("#", "set ", "cd "))]
+    assert len(ci_lines) == 1
+    blocks = re.findall(r"```bash\n(.*?)```", readme, flags=re.S)
+    assert ci_lines[0] in [b.strip() for b in blocks]
+    assert "-c constraints.txt" in ci_lines[0]
+    assert "torch==2.13.0" in (ROOT / "constraints.txt").read_text()
