@@ -1,0 +1,119 @@
+"""The local grid: H x W square cells in front of the robot, in the robot's (or planner's) frame.
+
+Frame: x forward, y to the left (ROS convention), origin at the robot. The robot sits in the centre of the
+bottom-centre cell, (row H - 1, column W // 2), facing "up" (toward row 0). Cell (i, j) has its centre at
+x = (H - 1 - i) * res, y = (W // 2 - j) * res. The grid's orientation in the world is ``GridPose.yaw``: the
+robot's heading, or for a holonomic robot whichever direction the planner chooses (e.g. toward its next waypoint).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from solonav.utils.validation import ConfigError, check_finite, check_positive
+
+
+@dataclass(frozen=True)
+class GridPose:
+    """Where the grid is: the robot's position (its cell's centre) and the grid's forward direction (rad)."""
+
+    x: float
+    y: float
+    yaw: float
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "yaw"):
+            check_finite(f"pose.{name}", getattr(self, name))
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array([self.x, self.y])
+
+    def to_local(self, points: np.ndarray) -> np.ndarray:
+        """World points (..., 2) to the grid frame (x forward, y left)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        d = np.asarray(points, dtype=float) - self.position
+        return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+    def to_world(self, local: np.ndarray) -> np.ndarray:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        p = np.asarray(local, dtype=float)
+        return np.stack([self.x + c * p[..., 0] - s * p[..., 1], self.y + s * p[..., 0] + c * p[..., 1]], axis=-1)
+
+
+@dataclass(frozen=True)
+class LocalGrid:
+    """Grid geometry: ``rows`` x ``cols`` cells of ``resolution`` metres."""
+
+    rows: int = 3
+    cols: int = 3
+    resolution: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("rows", "cols"):
+            value = getattr(self, name)
+            if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < 1:
+                raise ConfigError(f"grid.{name} must be a positive integer, got {value!r}")
+        check_positive("grid.resolution", self.resolution)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.rows, self.cols)
+
+    @property
+    def n_cells(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def robot_cell(self) -> tuple[int, int]:
+        return (self.rows - 1, self.cols // 2)
+
+    @property
+    def robot_state(self) -> int:
+        """The robot's cell as a row-major state index (as the grid MDP numbers cells)."""
+        r, c = self.robot_cell
+        return r * self.cols + c
+
+    def extent(self) -> float:
+        """The largest distance from the robot to any cell corner (m): how far a beam can matter."""
+        forward = (self.rows - 0.5) * self.resolution
+        side = (max(self.cols // 2, self.cols - 1 - self.cols // 2) + 0.5) * self.resolution
+        return math.hypot(forward, side)
+
+    def cell_centers_local(self) -> np.ndarray:
+        """Centres of all cells in the grid frame, (H, W, 2)."""
+        i, j = np.meshgrid(np.arange(self.rows), np.arange(self.cols), indexing="ij")
+        return np.stack([(self.rows - 1 - i) * self.resolution, (self.cols // 2 - j) * self.resolution], axis=-1)
+
+    def cell_centers_world(self, pose: GridPose) -> np.ndarray:
+        return pose.to_world(self.cell_centers_local())
+
+    def local_to_cell(self, local: np.ndarray) -> np.ndarray:
+        """Grid-frame points (..., 2) to integer (row, col) (..., 2); cells off the grid are returned as well."""
+        local = np.asarray(local, dtype=float)
+        row = (self.rows - 1) - np.floor(local[..., 0] / self.resolution + 0.5)
+        col = (self.cols // 2) - np.floor(local[..., 1] / self.resolution + 0.5)
+        return np.stack([row, col], axis=-1).astype(np.int64)
+
+    def world_to_cell(self, points: np.ndarray, pose: GridPose) -> np.ndarray:
+        return self.local_to_cell(pose.to_local(points))
+
+    def cell_to_local(self, cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells)
+        return np.stack([(self.rows - 1 - cells[..., 0]) * self.resolution,
+                         (self.cols // 2 - cells[..., 1]) * self.resolution], axis=-1).astype(float)
+
+    def cell_to_world(self, cells: np.ndarray, pose: GridPose) -> np.ndarray:
+        return pose.to_world(self.cell_to_local(cells))
+
+    def inside(self, cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells)
+        return (cells[..., 0] >= 0) & (cells[..., 0] < self.rows) & (cells[..., 1] >= 0) & (cells[..., 1] < self.cols)
+
+    def state_of(self, cells: np.ndarray) -> np.ndarray:
+        """Row-major state index of (row, col) cells."""
+        cells = np.asarray(cells)
+        return cells[..., 0] * self.cols + cells[..., 1]

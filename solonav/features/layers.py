@@ -1,0 +1,268 @@
+"""The four feature layers of the paper (section III-C), each a small class with a name and channels.
+
+Each layer maps a :class:`FeatureInput` (what the robot senses, in world coordinates) to a float32 array
+[C, H, W] on the :class:`~solonav.features.grid.LocalGrid`. Every layer returns finite values in a documented
+range for any input (empty scans, no people, people on the robot, NaN or infinite ranges, far goals).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solonav.features.grid import GridPose, LocalGrid
+from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
+from solonav.utils.validation import ConfigError, check_positive
+
+
+@dataclass
+class FeatureInput:
+    """One instant's inputs to the feature layers (world frame unless said otherwise).
+
+    ``scan_ranges``/``scan_angles``: a LiDAR scan, angles relative to ``robot_heading`` (REP 117: inf = no return,
+    NaN = invalid). ``people``/``people_velocities``: tracked people (N, 2). ``waypoints``: the local path (K, 2).
+    ``predictions``: each person's predicted future positions (N, T, 2), or None for constant velocity.
+    """
+
+    pose: GridPose
+    robot_heading: float
+    waypoints: np.ndarray
+    scan_ranges: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    scan_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    scan_range_max: float = math.inf
+    people: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    people_velocities: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    predictions: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        self.waypoints = _points("waypoints", self.waypoints)
+        self.people = _points("people", self.people)
+        self.people_velocities = _points("people_velocities", self.people_velocities)
+        if len(self.people_velocities) != len(self.people):
+            raise ConfigError(f"people_velocities has {len(self.people_velocities)} rows for {len(self.people)} people")
+        self.scan_ranges = np.asarray(self.scan_ranges, dtype=float).reshape(-1)
+        self.scan_angles = np.asarray(self.scan_angles, dtype=float).reshape(-1)
+        if self.scan_ranges.shape != self.scan_angles.shape:
+            raise ConfigError(f"scan has {len(self.scan_ranges)} ranges but {len(self.scan_angles)} angles")
+        if not np.all(np.isfinite(self.scan_angles)):
+            raise ConfigError("scan angles must be finite")
+        if self.predictions is not None:
+            pred = np.asarray(self.predictions, dtype=float)
+            if pred.ndim != 3 or pred.shape[0] != len(self.people) or pred.shape[2] != 2:
+                raise ConfigError(f"predictions must be (N={len(self.people)}, T, 2), got shape {pred.shape}")
+            if not np.all(np.isfinite(pred)):
+                raise ConfigError("predictions must be finite")
+            self.predictions = pred
+
+
+def _points(name: str, value) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.size == 0:
+        return np.zeros((0, 2))
+    if arr.ndim == 1 and arr.shape[0] == 2:
+        arr = arr[None]
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ConfigError(f"{name} must be (N, 2) points, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be finite, got {arr!r}")
+    return arr
+
+
+class FeatureLayer:
+    """A layer: ``name``, ``channels`` and ``compute(grid, inputs) -> float32 [len(channels), H, W]``."""
+
+    name: str = ""
+    channels: tuple[str, ...] = ()
+
+    def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def config(self) -> dict:
+        return {}
+
+
+class GoalDistanceLayer(FeatureLayer):
+    """Distance from each cell centre to the nearest waypoint of the local path, min-max normalised to [0, 1].
+
+    A uniform map (all cells equally far) is all zeros.
+    """
+
+    name = "goal_distance"
+    channels = ("goal_distance",)
+
+    def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
+        if len(inputs.waypoints) == 0:
+            raise ConfigError("waypoints: the goal-distance layer needs at least one waypoint")
+        centers = grid.cell_centers_world(inputs.pose).reshape(-1, 1, 2)
+        d = np.sqrt(((centers - inputs.waypoints[None]) ** 2).sum(-1)).min(axis=1)
+        span = d.max() - d.min()
+        out = (d - d.min()) / span if span > 1e-12 * max(1.0, d.max()) else np.zeros_like(d)
+        return out.reshape(1, *grid.shape).astype(np.float32)
+
+
+def bresenham_cells(start: tuple[int, int], ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cells of Bresenham lines from ``start`` to each end (B, 2) at once: ``cells`` (B, K, 2) and ``valid`` (B, K).
+
+    Row k of a line is the cell at major-axis step k (k = 0 is ``start``, k = n the end); the minor coordinate
+    is rounded to the nearest integer, halves toward the start, which is what the integer algorithm gives
+    (it steps the minor axis only when its error term is strictly positive).
+    """
+    ends = np.asarray(ends, dtype=np.int64).reshape(-1, 2)
+    delta = ends - np.asarray(start, dtype=np.int64)
+    steps = np.abs(delta).max(axis=1)
+    k = np.arange(int(steps.max()) + 1 if len(steps) else 1)
+    frac = k[None, :] / np.maximum(steps, 1)[:, None]  # (B, K)
+    offset = delta[:, None, :] * frac[..., None]
+    cells = np.asarray(start)[None, None, :] + np.sign(offset) * np.ceil(np.abs(offset) - 0.5)
+    return cells.astype(np.int64), k[None, :] <= steps[:, None]
+
+
+class ObstacleLayer(FeatureLayer):
+    """LiDAR returns traced with Bresenham's algorithm from the robot's cell: one-hot free / unknown / occupied.
+
+    Cells a beam passes through are free; the cell a beam ends in is occupied (occupied wins over free);
+    the rest are unknown. A beam with no return (inf) frees the cells up to its range_max; a NaN beam is skipped.
+    """
+
+    name = "obstacles"
+    channels = ("free", "unknown", "occupied")
+
+    def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
+        free = np.zeros(grid.shape, dtype=bool)
+        occupied = np.zeros(grid.shape, dtype=bool)
+        ranges, angles = inputs.scan_ranges, inputs.scan_angles
+        valid = ~np.isnan(ranges) & (ranges >= 0)
+        ranges, angles = ranges[valid], angles[valid]
+        if len(ranges):
+            hit = np.isfinite(ranges) & (ranges <= inputs.scan_range_max)
+            reach = grid.extent() + grid.resolution
+            length = np.where(hit, ranges, min(inputs.scan_range_max, reach))
+            length = np.minimum(length, reach)
+            hit &= ranges <= reach
+            rel = angles + inputs.robot_heading - inputs.pose.yaw
+            local = np.stack([length * np.cos(rel), length * np.sin(rel)], axis=1)
+            ends = grid.local_to_cell(local)
+            cells, on_line = bresenham_cells(grid.robot_cell, ends)
+            is_end = np.zeros_like(on_line)
+            steps = on_line.sum(axis=1) - 1
+            is_end[np.arange(len(steps)), steps] = True
+            inside = grid.inside(cells) & on_line
+            occ = inside & is_end & hit[:, None]
+            passed = inside & ~(is_end & hit[:, None])
+            free[cells[passed][:, 0], cells[passed][:, 1]] = True
+            occupied[cells[occ][:, 0], cells[occ][:, 1]] = True
+        free &= ~occupied
+        unknown = ~(free | occupied)
+        return np.stack([free, unknown, occupied]).astype(np.float32)
+
+
+@dataclass
+class PredictionLayerConfig:
+    gamma: float = 0.9
+    clip: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not 0 < self.gamma <= 1:
+            raise ConfigError(f"prediction.gamma must be in (0, 1], got {self.gamma!r}")
+        check_positive("prediction.clip", self.clip)
+
+
+class PredictionLayer(FeatureLayer):
+    """Equations 4-5: phi_ij = -sum_n alpha_nij gamma^t over each person's predicted path, clipped to [-clip, 0].
+
+    Each path starts at the person's current position; t is the order of a cell along it (t = 0 for the cell
+    the person stands in, counting cells off the grid too, so t reflects time); a cell counts once per person,
+    at its first visit. Without predictions, constant velocity over ``horizon`` seconds at ``dt`` steps.
+    """
+
+    name = "predicted_trajectories"
+    channels = ("predicted_path",)
+
+    def __init__(self, config: PredictionLayerConfig | None = None, horizon: float = 4.8, dt: float = 0.4) -> None:
+        self.settings = config or PredictionLayerConfig()
+        self.horizon = check_positive("prediction.horizon", horizon)
+        self.dt = check_positive("prediction.dt", dt)
+
+    def config(self) -> dict:
+        return {"gamma": self.settings.gamma, "clip": self.settings.clip, "horizon": self.horizon, "dt": self.dt}
+
+    def future(self, inputs: FeatureInput) -> np.ndarray:
+        if inputs.predictions is not None:
+            return inputs.predictions
+        steps = np.arange(1, int(round(self.horizon / self.dt)) + 1) * self.dt
+        return inputs.people[:, None, :] + inputs.people_velocities[:, None, :] * steps[None, :, None]
+
+    def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
+        out = np.zeros(grid.n_cells)
+        n = len(inputs.people)
+        if n:
+            path = np.concatenate([inputs.people[:, None], self.future(inputs)], axis=1)  # (N, T+1, 2)
+            seg = np.diff(path, axis=1)
+            longest = float(np.sqrt((seg**2).sum(-1)).max()) if seg.size else 0.0
+            samples = max(2, int(math.ceil(longest / (grid.resolution / 4))) + 1)
+            u = np.linspace(0.0, 1.0, samples)[:-1]
+            pts = (path[:, :-1, None, :] + seg[:, :, None, :] * u[None, None, :, None]).reshape(n, -1, 2)
+            pts = np.concatenate([pts, path[:, -1:]], axis=1)
+            cells = grid.world_to_cell(pts, inputs.pose)  # (N, P, 2)
+            changed = np.any(cells[:, 1:] != cells[:, :-1], axis=-1)
+            order = np.concatenate([np.zeros((n, 1), np.int64), np.cumsum(changed, axis=1)], axis=1)
+            inside = grid.inside(cells)
+            first = np.full((n, grid.n_cells), np.inf)
+            person = np.broadcast_to(np.arange(n)[:, None], order.shape)
+            np.minimum.at(first, (person[inside], grid.state_of(cells)[inside]), order[inside])
+            out = -np.where(np.isfinite(first), self.settings.gamma ** np.where(np.isfinite(first), first, 0), 0).sum(0)
+            out = np.maximum(out, -self.settings.clip) + 0.0  # no negative zeros
+        return out.reshape(1, *grid.shape).astype(np.float32)
+
+
+@dataclass
+class SocialLayerConfig:
+    alpha: float = 0.25
+    beta: float = 0.2
+    count_robot: bool = True
+    social: SocialDistanceConfig = field(default_factory=SocialDistanceConfig)
+
+    def __post_init__(self) -> None:
+        check_positive("social_layer.alpha", self.alpha)
+        check_positive("social_layer.beta", self.beta)
+
+
+class SocialDistanceLayer(FeatureLayer):
+    """Equations 6-7: inside each person's resilient social distance d_s, phi = alpha (d^beta - d_s^beta) / d_s^beta.
+
+    d is the distance from the cell centre to the person; rho = 1 + the other people (and the robot, as the
+    authors' code) within 2 m; the strongest (most negative) value where circles overlap. Range [-alpha, 0].
+    """
+
+    name = "social_distance"
+    channels = ("social_distance",)
+
+    def __init__(self, config: SocialLayerConfig | None = None) -> None:
+        self.settings = config or SocialLayerConfig()
+
+    def config(self) -> dict:
+        s = self.settings
+        return {"alpha": s.alpha, "beta": s.beta, "count_robot": s.count_robot, "density_radius":
+                s.social.density_radius, "d_min": s.social.d_min, "d_max": s.social.d_max}
+
+    def social_distances(self, inputs: FeatureInput) -> np.ndarray:
+        s = self.settings
+        people = inputs.people
+        others = np.concatenate([people, inputs.pose.position[None]]) if s.count_robot else people
+        dist = np.sqrt(((people[:, None] - others[None]) ** 2).sum(-1))
+        rho = (dist <= s.social.density_radius).sum(axis=1)  # includes the person themself: 1 + neighbours
+        return social_distance_from_density(rho.astype(float), s.social)
+
+    def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
+        out = np.zeros(grid.n_cells)
+        if len(inputs.people):
+            s = self.settings
+            d_s = self.social_distances(inputs)  # (N,)
+            centers = grid.cell_centers_world(inputs.pose).reshape(-1, 1, 2)
+            d = np.sqrt(((centers - inputs.people[None]) ** 2).sum(-1))  # (S, N)
+            ds_beta = d_s[None] ** s.beta
+            phi = np.where(d <= d_s[None], s.alpha * (d**s.beta - ds_beta) / ds_beta, 0.0)
+            out = phi.min(axis=1)
+        return out.reshape(1, *grid.shape).astype(np.float32)
