@@ -88,3 +88,14 @@ def test_ci_runs_exactly_the_readme_test_command():
     assert ci_lines[0] in [b.strip() for b in blocks]
     assert "-c constraints.txt" in ci_lines[0]
     assert "torch==2.13.0" in (ROOT / "constraints.txt").read_text()
+
+
+def test_features_command_writes_heatmaps(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "features.png"
+    assert main(["features", "--index", "1", "--time", "2", "--rows", "9", "--resolution", "0.3",
+                 "--out", str(out)]) == 0
+    with Image.open(out) as image:
+        assert image.format == "PNG" and image.size[0] > 400
+    assert main(["features", "--time", "-1", "--out", str(out)]) == 2

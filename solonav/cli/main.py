@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from solonav.utils.validation import ConfigError
 
 SPLITS = ("val", "test", "train")
@@ -184,6 +186,41 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return cmd_render(render)
 
 
+def cmd_features(args: argparse.Namespace) -> int:
+    """Heatmaps of every feature layer and a reward map for one moment of a scenario episode."""
+    from solonav.features import FeatureStack, LocalGrid, inputs_from_observation
+    from solonav.features.viz import hand_reward, plot_feature_maps
+    from solonav.mdp.planning import plan_on_grid
+    from solonav.policies import policy_factory
+    from solonav.sim.scenarios import make_scene
+    from solonav.sim.world import World
+
+    if args.time < 0:
+        raise ConfigError(f"--time must be >= 0, got {args.time}")
+    config = _world_config(args)
+    world = World(config)
+    policy = policy_factory(args.policy, **_policy_options(args))()
+    options = {"human_num": args.humans} if args.humans is not None else {}
+    scene = make_scene(args.scenario, args.split, args.index, **options)
+    obs = world.reset(scene)
+    policy.reset(world.episode_info())
+    while world.time < args.time - 1e-9 and not world.done:
+        obs = world.step(policy.act(obs)).observation
+    grid = LocalGrid(args.rows, args.cols or args.rows, args.resolution)
+    stack = FeatureStack(grid)
+    goal = obs.robot.goal - obs.robot.position
+    yaw = float(np.arctan2(goal[1], goal[0])) if args.frame == "goal" else obs.robot.heading
+    phi = stack.compute(inputs_from_observation(obs, yaw=yaw))
+    reward = hand_reward(phi, stack.spec)
+    plan = plan_on_grid(reward, grid.robot_cell).path
+    title = (f"{args.scenario} {args.split} case {args.index} at t = {obs.time:.2f} s; "
+             f"{grid.rows}x{grid.cols} cells of {grid.resolution} m")
+    out = plot_feature_maps(phi, stack.spec, args.out, reward=reward, plan=plan, title=title,
+                            reward_label="hand-weighted reward + path")
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from solonav import __version__
 
@@ -203,6 +240,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/episode.png", help="PNG path")
     p.add_argument("--gif", default=None, help="GIF (or .mp4) path for an animation")
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("features", help="heatmaps of the feature layers and a reward map at one moment")
+    _add_episode_args(p, episodes=1)
+    p.add_argument("--index", type=int, default=0, help="case index")
+    p.add_argument("--time", type=float, default=3.0, help="simulated seconds before the snapshot (s)")
+    p.add_argument("--rows", type=int, default=31)
+    p.add_argument("--cols", type=int, default=None, help="default: same as --rows")
+    p.add_argument("--resolution", type=float, default=0.1, help="cell size (m)")
+    p.add_argument("--frame", choices=("goal", "heading"), default="goal",
+                   help="grid faces the goal (holonomic robots) or the robot's heading")
+    p.add_argument("--out", default="out/features.png")
+    p.set_defaults(func=cmd_features)
 
     p = sub.add_parser("demo", help="the default job: ORCA on CrowdNav's circle-crossing test cases, with pictures")
     p.add_argument("--episodes", type=int, default=500)

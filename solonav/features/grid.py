@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -84,19 +85,19 @@ class LocalGrid:
         return math.hypot(forward, side)
 
     def cell_centers_local(self) -> np.ndarray:
-        """Centres of all cells in the grid frame, (H, W, 2)."""
-        i, j = np.meshgrid(np.arange(self.rows), np.arange(self.cols), indexing="ij")
-        return np.stack([(self.rows - 1 - i) * self.resolution, (self.cols // 2 - j) * self.resolution], axis=-1)
+        """Centres of all cells in the grid frame, (H, W, 2) (a cached, read-only array)."""
+        return _cell_centers(self.rows, self.cols, float(self.resolution))
 
     def cell_centers_world(self, pose: GridPose) -> np.ndarray:
         return pose.to_world(self.cell_centers_local())
 
     def local_to_cell(self, local: np.ndarray) -> np.ndarray:
         """Grid-frame points (..., 2) to integer (row, col) (..., 2); cells off the grid are returned as well."""
-        local = np.asarray(local, dtype=float)
-        row = (self.rows - 1) - np.floor(local[..., 0] / self.resolution + 0.5)
-        col = (self.cols // 2) - np.floor(local[..., 1] / self.resolution + 0.5)
-        return np.stack([row, col], axis=-1).astype(np.int64)
+        scaled = np.floor(np.asarray(local, dtype=float) / self.resolution + 0.5)
+        out = np.empty(scaled.shape, dtype=np.int64)
+        np.subtract(self.rows - 1, scaled[..., 0], out=out[..., 0], casting="unsafe")
+        np.subtract(self.cols // 2, scaled[..., 1], out=out[..., 1], casting="unsafe")
+        return out
 
     def world_to_cell(self, points: np.ndarray, pose: GridPose) -> np.ndarray:
         return self.local_to_cell(pose.to_local(points))
@@ -117,3 +118,11 @@ class LocalGrid:
         """Row-major state index of (row, col) cells."""
         cells = np.asarray(cells)
         return cells[..., 0] * self.cols + cells[..., 1]
+
+
+@lru_cache(maxsize=64)
+def _cell_centers(rows: int, cols: int, resolution: float) -> np.ndarray:
+    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    out = np.stack([(rows - 1 - i) * resolution, (cols // 2 - j) * resolution], axis=-1)
+    out.setflags(write=False)
+    return out

@@ -36,6 +36,13 @@ class FeatureInput:
     people_velocities: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     predictions: np.ndarray | None = None
 
+    def cell_centers(self, grid: LocalGrid) -> np.ndarray:
+        """World positions of the grid's cell centres at this pose, (H * W, 2), computed once per input."""
+        cache = self.__dict__.setdefault("_centers", {})
+        if grid not in cache:
+            cache[grid] = grid.cell_centers_world(self.pose).reshape(-1, 2)
+        return cache[grid]
+
     def __post_init__(self) -> None:
         self.waypoints = _points("waypoints", self.waypoints)
         self.people = _points("people", self.people)
@@ -95,7 +102,7 @@ class GoalDistanceLayer(FeatureLayer):
     def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
         if len(inputs.waypoints) == 0:
             raise ConfigError("waypoints: the goal-distance layer needs at least one waypoint")
-        centers = grid.cell_centers_world(inputs.pose).reshape(-1, 1, 2)
+        centers = inputs.cell_centers(grid)[:, None, :]
         d = np.sqrt(((centers - inputs.waypoints[None]) ** 2).sum(-1)).min(axis=1)
         span = d.max() - d.min()
         out = (d - d.min()) / span if span > 1e-12 * max(1.0, d.max()) else np.zeros_like(d)
@@ -130,32 +137,36 @@ class ObstacleLayer(FeatureLayer):
     channels = ("free", "unknown", "occupied")
 
     def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
-        free = np.zeros(grid.shape, dtype=bool)
-        occupied = np.zeros(grid.shape, dtype=bool)
-        ranges, angles = inputs.scan_ranges, inputs.scan_angles
-        valid = ~np.isnan(ranges) & (ranges >= 0)
-        ranges, angles = ranges[valid], angles[valid]
-        if len(ranges):
-            hit = np.isfinite(ranges) & (ranges <= inputs.scan_range_max)
+        free = np.zeros(grid.n_cells, dtype=bool)
+        occupied = np.zeros(grid.n_cells, dtype=bool)
+        ranges = inputs.scan_ranges
+        valid = ranges >= 0  # False for NaN too
+        if valid.any():
+            ranges, angles = ranges[valid], inputs.scan_angles[valid]
             reach = grid.extent() + grid.resolution
-            length = np.where(hit, ranges, min(inputs.scan_range_max, reach))
-            length = np.minimum(length, reach)
-            hit &= ranges <= reach
-            rel = angles + inputs.robot_heading - inputs.pose.yaw
-            local = np.stack([length * np.cos(rel), length * np.sin(rel)], axis=1)
-            ends = grid.local_to_cell(local)
+            hit = ranges <= min(inputs.scan_range_max, reach)
+            length = np.minimum(ranges, min(inputs.scan_range_max, reach))
+            rel = angles + (inputs.robot_heading - inputs.pose.yaw)
+            ends = grid.local_to_cell(np.stack([length * np.cos(rel), length * np.sin(rel)], axis=1))
+            # Many beams end in the same cell: trace each distinct (end cell, hit) once.
+            span = 4 * (grid.rows + grid.cols) + 8
+            keys = ((ends[:, 0] + span) * (2 * span) + ends[:, 1] + span) * 2 + hit
+            _, first = np.unique(keys, return_index=True)
+            ends, hit = ends[first], hit[first]
             cells, on_line = bresenham_cells(grid.robot_cell, ends)
-            is_end = np.zeros_like(on_line)
-            steps = on_line.sum(axis=1) - 1
-            is_end[np.arange(len(steps)), steps] = True
+            last = on_line.sum(axis=1) - 1
             inside = grid.inside(cells) & on_line
-            occ = inside & is_end & hit[:, None]
-            passed = inside & ~(is_end & hit[:, None])
-            free[cells[passed][:, 0], cells[passed][:, 1]] = True
-            occupied[cells[occ][:, 0], cells[occ][:, 1]] = True
+            states = grid.state_of(cells)
+            is_hit_end = np.zeros_like(on_line)
+            is_hit_end[np.arange(len(last)), last] = hit
+            free[states[inside & ~is_hit_end]] = True
+            occupied[states[inside & is_hit_end]] = True
         free &= ~occupied
-        unknown = ~(free | occupied)
-        return np.stack([free, unknown, occupied]).astype(np.float32)
+        out = np.empty((3, grid.n_cells), dtype=np.float32)
+        out[0] = free
+        out[1] = ~(free | occupied)
+        out[2] = occupied
+        return out.reshape(3, *grid.shape)
 
 
 @dataclass
@@ -209,10 +220,11 @@ class PredictionLayer(FeatureLayer):
             changed = np.any(cells[:, 1:] != cells[:, :-1], axis=-1)
             order = np.concatenate([np.zeros((n, 1), np.int64), np.cumsum(changed, axis=1)], axis=1)
             inside = grid.inside(cells)
-            first = np.full((n, grid.n_cells), np.inf)
-            person = np.broadcast_to(np.arange(n)[:, None], order.shape)
-            np.minimum.at(first, (person[inside], grid.state_of(cells)[inside]), order[inside])
-            out = -np.where(np.isfinite(first), self.settings.gamma ** np.where(np.isfinite(first), first, 0), 0).sum(0)
+            # Orders grow along each path, so a cell's first visit by a person is its first occurrence.
+            keys = (np.arange(n)[:, None] * grid.n_cells + grid.state_of(cells))[inside]
+            keys, first = np.unique(keys, return_index=True)
+            weights = self.settings.gamma ** order[inside][first].astype(float)
+            out = -np.bincount(keys % grid.n_cells, weights=weights, minlength=grid.n_cells)
             out = np.maximum(out, -self.settings.clip) + 0.0  # no negative zeros
         return out.reshape(1, *grid.shape).astype(np.float32)
 
@@ -250,9 +262,10 @@ class SocialDistanceLayer(FeatureLayer):
     def social_distances(self, inputs: FeatureInput) -> np.ndarray:
         s = self.settings
         people = inputs.people
-        others = np.concatenate([people, inputs.pose.position[None]]) if s.count_robot else people
-        dist = np.sqrt(((people[:, None] - others[None]) ** 2).sum(-1))
-        rho = (dist <= s.social.density_radius).sum(axis=1)  # includes the person themself: 1 + neighbours
+        diff = people[:, None] - people[None]
+        rho = ((diff**2).sum(-1) <= s.social.density_radius**2).sum(axis=1)  # the person + the others nearby
+        if s.count_robot:
+            rho = rho + (((people - inputs.pose.position) ** 2).sum(-1) <= s.social.density_radius**2)
         return social_distance_from_density(rho.astype(float), s.social)
 
     def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
@@ -260,9 +273,8 @@ class SocialDistanceLayer(FeatureLayer):
         if len(inputs.people):
             s = self.settings
             d_s = self.social_distances(inputs)  # (N,)
-            centers = grid.cell_centers_world(inputs.pose).reshape(-1, 1, 2)
-            d = np.sqrt(((centers - inputs.people[None]) ** 2).sum(-1))  # (S, N)
-            ds_beta = d_s[None] ** s.beta
-            phi = np.where(d <= d_s[None], s.alpha * (d**s.beta - ds_beta) / ds_beta, 0.0)
-            out = phi.min(axis=1)
+            centers = inputs.cell_centers(grid)[:, None, :]
+            # (d / d_s)^beta grows with d / d_s, so the strongest person at a cell is the one with the least ratio.
+            ratio = (np.sqrt(((centers - inputs.people[None]) ** 2).sum(-1)) / d_s[None]).min(axis=1)
+            out = np.where(ratio <= 1.0, s.alpha * (np.minimum(ratio, 1.0) ** s.beta - 1.0), 0.0)
         return out.reshape(1, *grid.shape).astype(np.float32)

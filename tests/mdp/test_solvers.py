@@ -195,3 +195,35 @@ def test_bad_rewards_are_refused():
         GridMDP(0, 3)
     with pytest.raises(ConfigError, match="start cells"):
         expected_svf(mdp, soft_value_iteration(mdp, torch.zeros(3, 3), horizon=2), 9)
+
+
+@pytest.mark.parametrize(("height", "width", "diagonals"), [(3, 3, False), (6, 5, False), (4, 7, True)])
+def test_fast_grid_planner_agrees_with_the_batched_solver(height, width, diagonals):
+    from solonav.mdp.planning import plan_on_grid
+
+    mdp = GridMDP(height, width, diagonals)
+    for seed in range(4):
+        reward = np.random.default_rng(seed).normal(size=(height, width))
+        horizon = height + width
+        sol = hard_value_iteration(mdp, torch.tensor(reward), horizon=horizon, gamma=1.0)
+        plan = plan_on_grid(reward, (height - 1, width // 2), horizon=horizon, diagonals=diagonals)
+        np.testing.assert_allclose(plan.value.reshape(-1), sol.value[0].numpy(), atol=1e-12)
+        states = [r * width + c for r, c in plan.path]
+        assert mdp.path_is_feasible(states)
+        # The path's return plus staying at its last cell for the remaining steps is the optimal return.
+        r = reward.reshape(-1)
+        ret = r[states].sum() + r[states[-1]] * (horizon + 1 - len(states))
+        assert ret == pytest.approx(float(sol.value[0, states[0]]), abs=1e-9)
+
+
+def test_fast_grid_planner_heads_for_the_best_cell():
+    from solonav.mdp.planning import plan_on_grid
+
+    reward = -np.ones((5, 5))
+    reward[0, 4] = 0.0
+    plan = plan_on_grid(reward, (4, 0))
+    assert plan.path[0] == (4, 0) and plan.path[-1] == (0, 4) and len(plan.path) == 9
+    with pytest.raises(ConfigError, match="outside"):
+        plan_on_grid(reward, (5, 0))
+    with pytest.raises(ConfigError, match="NaN"):
+        plan_on_grid(np.full((2, 2), np.nan), (0, 0))
