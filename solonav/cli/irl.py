@@ -1,0 +1,117 @@
+"""``solonav train`` and ``solonav eval-irl``: learn a reward from demonstrations and measure it."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import shlex
+import sys
+
+from solonav.utils.validation import ConfigError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train a reward network (T-MEDIRL; --no-ranking for MEDIRL = SoLo DIRL)")
+    p.add_argument("--data", required=True, help="demonstration dataset folder (solonav demos collect)")
+    p.add_argument("--out", required=True, help="model file to write (.pt); its record goes to .json, log to .csv")
+    p.add_argument("--no-ranking", action="store_true", help="MEDIRL only: the paper's SoLo DIRL")
+    p.add_argument("--rows", type=int, default=3)
+    p.add_argument("--cols", type=int, default=None)
+    p.add_argument("--resolution", type=float, default=1.0, help="cell size (m); the paper trains 3x3 of 1 m")
+    p.add_argument("--steps", type=int, default=1500)
+    p.add_argument("--pairs", type=int, default=16, help="pairs of demonstrations per step")
+    p.add_argument("--ranking-weight", type=float, default=1.0)
+    p.add_argument("--lr", type=float, default=3e-3)
+    p.add_argument("--weight-decay", type=float, default=1e-4)
+    p.add_argument("--hidden", default="32,32", help="hidden layer sizes of the per-cell MLP")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--checkpoint-every", type=int, default=250)
+    p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt after an interruption")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("eval-irl", help="ranking accuracy and likelihood of held-out demonstrations")
+    p.add_argument("--model", required=True)
+    p.add_argument("--data", required=True)
+    p.add_argument("--split", default="test", choices=("train", "val", "test"))
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_eval_irl)
+
+
+def _stack(rows: int, cols: int, resolution: float):
+    from solonav.features import FeatureStack, LocalGrid
+
+    return FeatureStack(LocalGrid(rows, cols, resolution))
+
+
+def _hidden(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError(f"--hidden must be comma-separated integers, got {text!r}") from None
+    return sizes
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    import torch
+
+    from solonav.demos.recording import DemoDataset
+    from solonav.demos.samples import load_samples
+    from solonav.irl.train import TrainConfig, train
+
+    torch.set_num_threads(1)
+    dataset = DemoDataset.open(args.data)
+    stack = _stack(args.rows, args.cols or args.rows, args.resolution)
+    samples = load_samples(dataset, stack, splits=("train", "val"))
+    for problem in dataset.problems:
+        print(f"warning: skipped {problem}", file=sys.stderr)
+    config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
+                         ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
+                         seed=args.seed, checkpoint_every=args.checkpoint_every)
+    digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}".encode())
+    command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
+    result = train(samples["train"], samples["val"], stack.spec, config, args.out, data_digest=digest.hexdigest(),
+                   command=command, resume=args.resume, progress=not args.quiet and sys.stderr.isatty())
+    print(json.dumps({"model": args.out, "ranking": config.ranking, **result.metrics}, indent=2))
+    return 0
+
+
+def evaluate_model(model_path: str, data: str, split: str = "test") -> dict:
+    """The model's ranking accuracy and per-move likelihood on a dataset split."""
+    import numpy as np
+
+    from solonav.demos.recording import DemoDataset
+    from solonav.demos.samples import load_samples
+    from solonav.features import FeatureStack, LocalGrid
+    from solonav.irl.medirl import SampleBatch, distinct_pairs
+    from solonav.irl.train import _evaluate, load_reward_model
+    from solonav.mdp import GridMDP
+
+    net, record = load_reward_model(model_path)
+    spec = record["feature_spec"]
+    stack = FeatureStack(LocalGrid(spec["rows"], spec["cols"], spec["resolution"]))
+    from solonav.features.stack import FeatureSpec
+
+    stack.spec.check_compatible(FeatureSpec.from_dict(spec), what=f"model {model_path}")
+    dataset = DemoDataset.open(data)
+    samples = load_samples(dataset, stack, splits=(split,))[split]
+    if not samples:
+        raise ConfigError(f"no {split} samples in {data}")
+    batch = SampleBatch.from_samples(samples)
+    gamma = (record.get("train_config") or {}).get("return_gamma", 0.95)
+    out = _evaluate(net, GridMDP(stack.grid.rows, stack.grid.cols), batch, distinct_pairs(batch.svcr.numpy()), gamma)
+    svcr = batch.svcr.numpy()
+    out.update(model=model_path, split=split, ranking=(record.get("train_config") or {}).get("ranking"),
+               mean_svcr=float(np.mean(svcr)), skipped_files=len(dataset.problems))
+    return out
+
+
+def cmd_eval_irl(args: argparse.Namespace) -> int:
+    out = evaluate_model(args.model, args.data, args.split)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for key, value in out.items():
+            print(f"{key:<18} {value}")
+    return 0

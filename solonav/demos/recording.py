@@ -1,0 +1,249 @@
+"""Recorded demonstrations: one compressed file per episode plus a manifest (format version 1).
+
+Episode file ``<episode_id>.npz`` (numpy's zip of arrays, loaded with ``allow_pickle=False``, so loading never
+executes code), holding:
+
+- ``meta``: a JSON string: ``format`` ("solonav-demo"), ``version`` (1), ``episode_id``, ``demonstrator`` (name and
+  parameters), ``scenario``, ``split``/``index``/``seed`` of the case, ``world`` (the WorldConfig as a dict),
+  ``outcome``, ``solonav_version``;
+- ``times`` (T+1,), ``robot_pos``/``robot_vel`` (T+1, 2), ``robot_heading`` (T+1,), ``robot_goal`` (2,),
+  ``robot_radius`` (), ``human_pos``/``human_vel``/``human_goal`` (T+1, N, 2), ``human_radius`` (N,),
+  ``commands`` (T, 2), ``events`` (T,) event names, ``scan_ranges`` (T+1, B) and ``scan_angles`` (B,) of the
+  robot's LiDAR, ``scan_range_max`` ().
+
+``manifest.json`` lists the episodes with their file name, SHA-256 digest and train/val/test split. Every file
+is written atomically. A file that is truncated, foreign or does not match its digest is refused with a message
+naming it, and the rest of the dataset still loads (the refusals are reported in ``DemoDataset.problems``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from solonav.utils.io import atomic_write_bytes, atomic_write_text
+from solonav.utils.validation import ConfigError
+
+FORMAT = "solonav-demo"
+VERSION = 1
+MANIFEST = "manifest.json"
+ARRAYS = ("times", "robot_pos", "robot_vel", "robot_heading", "robot_goal", "robot_radius", "human_pos", "human_vel",
+          "human_goal", "human_radius", "commands", "events", "scan_ranges", "scan_angles", "scan_range_max")
+
+
+class DatasetError(ConfigError):
+    """A demonstration file or manifest is unreadable, foreign, truncated or inconsistent."""
+
+
+@dataclass
+class EpisodeRecord:
+    """One demonstration episode, in full."""
+
+    meta: dict
+    times: np.ndarray
+    robot_pos: np.ndarray
+    robot_vel: np.ndarray
+    robot_heading: np.ndarray
+    robot_goal: np.ndarray
+    robot_radius: float
+    human_pos: np.ndarray
+    human_vel: np.ndarray
+    human_goal: np.ndarray
+    human_radius: np.ndarray
+    commands: np.ndarray
+    events: np.ndarray
+    scan_ranges: np.ndarray
+    scan_angles: np.ndarray
+    scan_range_max: float
+
+    @property
+    def episode_id(self) -> str:
+        return str(self.meta["episode_id"])
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.commands)
+
+    def to_bytes(self) -> bytes:
+        arrays = {name: np.asarray(getattr(self, name)) for name in ARRAYS}
+        arrays["events"] = np.asarray(self.events).astype("U16")
+        meta = dict(self.meta, format=FORMAT, version=VERSION)
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
+        return buffer.getvalue()
+
+    @staticmethod
+    def from_bytes(data: bytes, name: str = "<bytes>") -> EpisodeRecord:
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+                contents = {key: npz[key] for key in npz.files}
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+            raise DatasetError(f"{name}: not a readable solonav demonstration file ({exc})") from None
+        if "meta" not in contents:
+            raise DatasetError(f"{name}: not a solonav demonstration file (no meta record)")
+        try:
+            meta = json.loads(str(contents.pop("meta")))
+        except json.JSONDecodeError as exc:
+            raise DatasetError(f"{name}: corrupt meta record ({exc})") from None
+        if meta.get("format") != FORMAT:
+            raise DatasetError(f"{name}: foreign file (format {meta.get('format')!r}, expected {FORMAT!r})")
+        if meta.get("version") != VERSION:
+            raise DatasetError(f"{name}: demonstration format version {meta.get('version')!r} is not supported "
+                               f"(this solonav reads version {VERSION})")
+        missing = [a for a in ARRAYS if a not in contents]
+        if missing:
+            raise DatasetError(f"{name}: missing arrays {missing}")
+        record = EpisodeRecord(meta=meta, **{a: contents[a] for a in ARRAYS})
+        record.robot_radius = float(record.robot_radius)
+        record.scan_range_max = float(record.scan_range_max)
+        record.validate(name)
+        return record
+
+    def validate(self, name: str = "episode") -> None:
+        """Check the arrays' shapes agree (T steps, N humans, B beams) and hold finite states."""
+        t1 = len(self.times)
+        n = len(self.human_radius)
+        checks = {"robot_pos": (t1, 2), "robot_vel": (t1, 2), "robot_heading": (t1,), "human_pos": (t1, n, 2),
+                  "human_vel": (t1, n, 2), "human_goal": (t1, n, 2), "commands": (t1 - 1, 2), "events": (t1 - 1,),
+                  "robot_goal": (2,)}
+        for key, shape in checks.items():
+            if tuple(np.shape(getattr(self, key))) != shape:
+                raise DatasetError(f"{name}: {key} has shape {np.shape(getattr(self, key))}, expected {shape}")
+        if np.shape(self.scan_ranges) != (t1, len(self.scan_angles)):
+            raise DatasetError(f"{name}: scan_ranges has shape {np.shape(self.scan_ranges)}, expected "
+                               f"{(t1, len(self.scan_angles))}")
+        for key in ("times", "robot_pos", "robot_vel", "human_pos", "human_vel"):
+            if not np.all(np.isfinite(getattr(self, key))):
+                raise DatasetError(f"{name}: {key} contains NaN or infinite values")
+
+
+def save_episode(record: EpisodeRecord, path: str | Path) -> str:
+    """Write one episode file atomically; returns its SHA-256 digest."""
+    record.validate(str(path))
+    data = record.to_bytes()
+    atomic_write_bytes(path, data)
+    return hashlib.sha256(data).hexdigest()
+
+
+def load_episode(path: str | Path, digest: str | None = None) -> EpisodeRecord:
+    """Read one episode file, refusing it (DatasetError naming it) if unreadable, foreign or not matching ``digest``."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"{path}: cannot read ({exc.strerror})") from None
+    if digest is not None and hashlib.sha256(data).hexdigest() != digest:
+        raise DatasetError(f"{path}: contents do not match the manifest's digest (truncated or modified)")
+    return EpisodeRecord.from_bytes(data, str(path))
+
+
+@dataclass
+class DemoDataset:
+    """A folder of episode files and its manifest; episodes are split train / val / test by episode."""
+
+    root: Path
+    entries: list[dict] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @staticmethod
+    def open(root: str | Path, *, create: bool = False) -> DemoDataset:
+        root = Path(root)
+        manifest = root / MANIFEST
+        if not manifest.exists():
+            if create:
+                root.mkdir(parents=True, exist_ok=True)
+                return DemoDataset(root)
+            raise DatasetError(f"{root}: no {MANIFEST} (not a solonav demonstration dataset)")
+        try:
+            data = json.loads(manifest.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise DatasetError(f"{manifest}: unreadable manifest ({exc})") from None
+        if data.get("format") != FORMAT or data.get("version") != VERSION:
+            raise DatasetError(f"{manifest}: not a version-{VERSION} {FORMAT} manifest")
+        return DemoDataset(root, list(data.get("episodes", [])))
+
+    def _write_manifest(self) -> None:
+        payload = {"format": FORMAT, "version": VERSION, "episodes": self.entries}
+        atomic_write_text(self.root / MANIFEST, json.dumps(payload, indent=1, sort_keys=True))
+
+    def add(self, record: EpisodeRecord, split: str) -> None:
+        """Save ``record`` and list it under ``split`` (replacing an episode of the same id)."""
+        if split not in ("train", "val", "test"):
+            raise ConfigError(f"split must be train, val or test, got {split!r}")
+        name = f"{record.episode_id}.npz"
+        digest = save_episode(record, self.root / name)
+        self.entries = [e for e in self.entries if e["episode_id"] != record.episode_id]
+        self.entries.append({"episode_id": record.episode_id, "file": name, "sha256": digest, "split": split,
+                             "demonstrator": record.meta.get("demonstrator", {}).get("name"),
+                             "outcome": record.meta.get("outcome"), "steps": record.n_steps})
+        self._write_manifest()
+
+    def episodes(self, split: str | None = None) -> list[EpisodeRecord]:
+        """Load the episodes (of one split); refused files are skipped and described in ``problems``."""
+        out = []
+        for entry in self.entries:
+            if split is not None and entry["split"] != split:
+                continue
+            try:
+                out.append(load_episode(self.root / entry["file"], entry.get("sha256")))
+            except DatasetError as exc:
+                if str(exc) not in self.problems:
+                    self.problems.append(str(exc))
+        return out
+
+    def digest(self) -> str:
+        """A digest of the whole dataset (the manifest's episode digests and splits), recorded by trained models."""
+        h = hashlib.sha256()
+        for e in sorted(self.entries, key=lambda e: e["episode_id"]):
+            h.update(f"{e['episode_id']}:{e['sha256']}:{e['split']};".encode())
+        return h.hexdigest()
+
+
+def assign_split(episode_index: int, seed: int, fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)) -> str:
+    """A reproducible train/val/test split by episode: a hash of (seed, index) against the fractions."""
+    u = int(hashlib.sha256(f"{seed}:{episode_index}".encode()).hexdigest()[:12], 16) / 16**12
+    if u < fractions[0]:
+        return "train"
+    return "val" if u < fractions[0] + fractions[1] else "test"
+
+
+def record_episode(world, policy, scene, *, episode_id: str, demonstrator: dict, scenario: str, split: str,
+                   index: int) -> EpisodeRecord:
+    """Run ``policy`` through ``scene`` in ``world`` and record everything (states, commands, scans, events)."""
+    import dataclasses
+
+    from solonav import __version__
+
+    observation = world.reset(scene)
+    policy.reset(world.episode_info())
+    scans = [observation.scan.ranges]
+    angles = observation.scan.angles
+    while not world.done:
+        observation = world.step(policy.act(observation)).observation
+        scans.append(observation.scan.ranges)
+    traj = world.trajectory()
+    outcome = traj.events[-1].value if traj.events else "unfinished"
+    meta = {"episode_id": episode_id, "demonstrator": demonstrator, "scenario": scenario, "split": split,
+            "index": int(index), "seed": int(scene.seed), "world": _jsonable(dataclasses.asdict(world.config)),
+            "outcome": outcome, "solonav_version": __version__}
+    return EpisodeRecord(meta, traj.times, traj.robot_pos, traj.robot_vel, traj.robot_heading,
+                         world.robot_goal.copy(), float(world.robot_config.radius), traj.human_pos, traj.human_vel,
+                         traj.human_goal, world.human_radius.copy(), traj.commands,
+                         np.array([e.value for e in traj.events], dtype="U16"), np.array(scans), angles,
+                         float(world.config.lidar.range_max))
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return str(value)
+    return value

@@ -1,0 +1,120 @@
+"""Training samples cut from recorded episodes the way the paper does.
+
+The robot enters a local grid (placed at its pose); the sample is the feature map at that moment, the cell path it
+then takes until it leaves that grid (or the episode ends), and that segment's SVCR. The next grid is placed where
+it left, so consecutive grids do not overlap in time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from solonav.demos.recording import EpisodeRecord
+from solonav.features import FeatureInput, FeatureStack, GridPose, LocalGrid
+from solonav.irl.svcr import SVCRConfig, sudden_changes, svcr
+from solonav.utils.validation import ConfigError, check_in
+
+
+@dataclass
+class DemoSample:
+    """One training sample: features [C, H, W] at grid entry, the cell path (row-major states) and its SVCR."""
+
+    features: np.ndarray
+    path: np.ndarray
+    svcr: float
+    sudden: int
+    length: float
+    episode_id: str
+    demonstrator: str
+    t_start: int
+    t_end: int
+
+
+def cells_along(grid: LocalGrid, pose: GridPose, points: np.ndarray, diagonals: bool = False) -> list[int]:
+    """The connected cell path (row-major states) traced by a polyline, inside the grid, without repeats in a row.
+
+    The polyline is sampled every quarter cell; where it cuts a cell corner a 4-connected path gets the
+    intermediate cell the line passes nearer to (unless ``diagonals``).
+    """
+    points = np.asarray(points, dtype=float)
+    if len(points) == 1:
+        dense = points
+    else:
+        seg = np.diff(points, axis=0)
+        n = max(2, int(math.ceil(float(np.linalg.norm(seg, axis=1).max()) / (grid.resolution / 4))) + 1)
+        u = np.linspace(0, 1, n)[:-1]
+        dense = np.concatenate([(points[:-1, None] + seg[:, None] * u[None, :, None]).reshape(-1, 2), points[-1:]])
+    local = pose.to_local(dense)
+    cells = grid.local_to_cell(local)
+    inside = grid.inside(cells)
+    path: list[tuple[int, int]] = []
+    for (r, c), ok, p in zip(cells.tolist(), inside, local, strict=True):
+        if not ok:
+            break  # the robot left the grid: the path ends at its last cell inside
+        if path and path[-1] == (r, c):
+            continue
+        if path:
+            pr, pc = path[-1]
+            if max(abs(r - pr), abs(c - pc)) > 1:
+                raise ConfigError(f"path jumps from cell {(pr, pc)} to {(r, c)}; sample the polyline more finely")
+            if not diagonals and r != pr and c != pc:
+                # Corner cut: go through whichever side cell the point is nearer to.
+                a, b = (pr, c), (r, pc)
+                ca, cb = grid.cell_to_local(np.array(a)), grid.cell_to_local(np.array(b))
+                path.append(a if np.linalg.norm(p - ca) <= np.linalg.norm(p - cb) else b)
+        path.append((r, c))
+    return [r * grid.cols + c for r, c in path]
+
+
+def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
+                    frame: str = "goal", diagonals: bool = False, tracker_range: float | None = None,
+                    min_cells: int = 2) -> list[DemoSample]:
+    """Cut one episode into grid segments: features at entry, cell path until exit, and the segment's SVCR."""
+    check_in("frame", frame, ("goal", "heading"))
+    grid = stack.grid
+    svcr_config = svcr_config or SVCRConfig()
+    world = record.meta.get("world", {})
+    dt = float(world.get("time_step", record.times[1] - record.times[0] if len(record.times) > 1 else 0.25))
+    if tracker_range is None:
+        tracker_range = float(world.get("tracker", {}).get("range", 8.0))
+    sudden = sudden_changes(record.human_vel[1:], dt, svcr_config, record.human_pos[1:], record.human_goal[1:])
+    sudden = np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])  # index by frame; frame 0 at rest
+    n_frames = len(record.times)
+    samples: list[DemoSample] = []
+    t0 = 0
+    while t0 < n_frames - 1:
+        pos = record.robot_pos[t0]
+        to_goal = record.robot_goal - pos
+        yaw = math.atan2(to_goal[1], to_goal[0]) if frame == "goal" else float(record.robot_heading[t0])
+        pose = GridPose(float(pos[0]), float(pos[1]), yaw)
+        cells_t = grid.world_to_cell(record.robot_pos[t0:], pose)
+        outside = np.flatnonzero(~grid.inside(cells_t))
+        t_exit = t0 + int(outside[0]) if len(outside) else n_frames - 1  # first frame outside, or the last one
+        near = np.linalg.norm(record.human_pos[t0] - pos, axis=1) <= tracker_range
+        inputs = FeatureInput(pose, float(record.robot_heading[t0]), record.robot_goal[None],
+                              record.scan_ranges[t0], record.scan_angles, record.scan_range_max,
+                              record.human_pos[t0][near], record.human_vel[t0][near])
+        path = cells_along(grid, pose, record.robot_pos[t0:t_exit + 1], diagonals)
+        steps = np.arange(t0 + 1, t_exit + 1)
+        people_cells = grid.world_to_cell(record.human_pos[steps], pose)  # (K, N, 2)
+        count = int((sudden[steps] & grid.inside(people_cells)).sum())
+        length = float(np.linalg.norm(np.diff(record.robot_pos[t0:t_exit + 1], axis=0), axis=1).sum())
+        if len(path) >= min_cells:
+            samples.append(DemoSample(stack.compute(inputs), np.array(path, dtype=np.int64),
+                                      svcr(count, length, svcr_config), count, length, record.episode_id,
+                                      str(record.meta.get("demonstrator", {}).get("name", "?")), t0, t_exit))
+        t0 = max(t_exit, t0 + 1)
+    return samples
+
+
+def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
+                 splits=("train", "val", "test"), frame: str = "goal") -> dict[str, list[DemoSample]]:
+    """Cut every episode of a DemoDataset into samples, per split (refused files are in ``dataset.problems``)."""
+    out: dict[str, list[DemoSample]] = {}
+    for split in splits:
+        out[split] = [s for record in dataset.episodes(split) for s in segment_episode(record, stack, svcr_config,
+                                                                                       frame=frame)]
+    return out

@@ -1,0 +1,146 @@
+"""MEDIRL and the T-MEDIRL trajectory-ranking loss, batched over demonstration samples.
+
+- MEDIRL (equation 3): dL/dtheta = (mu_D - E[mu]) dr/dtheta. For each sample the expected visitation E[mu] comes
+  from soft value iteration on the current reward with the sample's own horizon (its number of moves), from its
+  start cell; the surrogate ``-sum_s (mu_D - E[mu])(s) r(s)`` (with the SVF difference held constant) has exactly
+  that gradient. Weight decay on theta is the prior.
+- Ranking (equation 5): for a pair with SVCR_i != SVCR_j, each demonstration's return R = sum_t gamma^t r(s_t)
+  along its own cell path is computed in torch from the network's rewards, and
+  L = -log(exp(R_better) / (exp(R_i) + exp(R_j))) = softplus(R_worse - R_better), better = lower SVCR.
+  Its gradient reaches theta (the authors' code computed it on detached values, so it never trained anything).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from solonav.mdp import GridMDP, soft_value_iteration
+
+
+@dataclass
+class SampleBatch:
+    """Samples as tensors: features [B, C, H, W], padded paths [B, L] (-1 after the end), lengths [B], svcr [B]."""
+
+    features: torch.Tensor
+    paths: torch.Tensor
+    lengths: torch.Tensor
+    svcr: torch.Tensor
+
+    @staticmethod
+    def from_samples(samples: list) -> SampleBatch:
+        longest = max(len(s.path) for s in samples)
+        paths = np.full((len(samples), longest), -1, dtype=np.int64)
+        for i, s in enumerate(samples):
+            paths[i, : len(s.path)] = s.path
+        return SampleBatch(torch.from_numpy(np.stack([s.features for s in samples])), torch.from_numpy(paths),
+                           torch.tensor([len(s.path) for s in samples]), torch.tensor([s.svcr for s in samples]))
+
+    def __len__(self) -> int:
+        return len(self.lengths)
+
+    def visitation_counts(self, n_states: int) -> torch.Tensor:
+        """mu_D [B, S]: how often each sample's path visits each cell."""
+        valid = self.paths >= 0
+        counts = torch.zeros(len(self), n_states, dtype=torch.float64)
+        counts.scatter_add_(1, self.paths.clamp(min=0), valid.double())
+        return counts
+
+
+def expected_svf_per_horizon(mdp: GridMDP, reward: torch.Tensor, starts: torch.Tensor, horizons: torch.Tensor,
+                             successors: torch.Tensor | None = None) -> torch.Tensor:
+    """E[mu] [B, S] for maps [B, H, W], each from its start cell over its own number of moves (float64, no grad).
+
+    One soft value iteration with the longest horizon serves all: a finite-horizon policy depends only on the time
+    to go, so a sample with horizon T uses the last T steps of the longest solve.
+    """
+    succ = mdp.successors_torch() if successors is None else successors
+    t_max = int(horizons.max()) if len(horizons) else 0
+    batch = reward.shape[0]
+    with torch.no_grad():
+        policy = soft_value_iteration(mdp, reward.detach().double(), horizon=t_max, successors=succ)
+        pi = policy.log_pi.exp()  # [T, B, S, A]
+        dist = torch.zeros(batch, mdp.n_states, dtype=torch.float64)
+        dist[torch.arange(batch), starts] = 1.0
+        total = dist.clone()
+        rows = torch.arange(batch)
+        flat_succ = succ.reshape(-1)
+        for k in range(t_max):
+            active = k < horizons
+            step = (t_max - horizons + k).clamp(0, max(t_max - 1, 0))
+            flow = (dist.unsqueeze(-1) * pi[step, rows]).reshape(batch, -1)
+            moved = torch.zeros_like(dist).index_add(1, flat_succ, flow)
+            dist = torch.where(active[:, None], moved, dist)
+            total = total + dist * active[:, None]
+    return total
+
+
+def medirl_loss(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch,
+                successors: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """The MEDIRL surrogate (mean over samples) and the SVF difference mu_D - E[mu] [B, S]."""
+    starts = batch.paths[:, 0]
+    horizons = batch.lengths - 1
+    expected = expected_svf_per_horizon(mdp, reward, starts, horizons, successors)
+    diff = batch.visitation_counts(mdp.n_states) - expected
+    loss = -(diff.to(reward.dtype) * reward.reshape(len(batch), -1)).sum(-1).mean()
+    return loss, diff
+
+
+def discounted_returns(reward: torch.Tensor, batch: SampleBatch, gamma: float) -> torch.Tensor:
+    """R_b = sum_t gamma^t r_b(s_t) along each sample's own cell path [B] (differentiable in the reward)."""
+    flat = reward.reshape(len(batch), -1)
+    valid = batch.paths >= 0
+    cell_rewards = flat.gather(1, batch.paths.clamp(min=0)) * valid
+    discounts = gamma ** torch.arange(batch.paths.shape[1], dtype=flat.dtype)
+    return (cell_rewards * discounts).sum(-1)
+
+
+def ranking_loss(returns_i: torch.Tensor, returns_j: torch.Tensor, svcr_i: torch.Tensor,
+                 svcr_j: torch.Tensor) -> torch.Tensor:
+    """Equation 5 averaged over pairs: -log(exp(R_better) / (exp(R_i) + exp(R_j))), better = lower SVCR."""
+    i_better = svcr_i < svcr_j
+    better = torch.where(i_better, returns_i, returns_j)
+    worse = torch.where(i_better, returns_j, returns_i)
+    return F.softplus(worse - better).mean()
+
+
+def pair_accuracy(returns: np.ndarray, svcr: np.ndarray, pairs: np.ndarray) -> float:
+    """The paper's ranking accuracy: a pair is correct when the worse-SVCR demonstration has the lower return."""
+    if len(pairs) == 0:
+        return float("nan")
+    i, j = pairs[:, 0], pairs[:, 1]
+    worse_is_i = svcr[i] > svcr[j]
+    r_worse = np.where(worse_is_i, returns[i], returns[j])
+    r_better = np.where(worse_is_i, returns[j], returns[i])
+    return float(np.mean(r_worse < r_better))
+
+
+def distinct_pairs(svcr: np.ndarray, *, min_gap: float = 1e-9) -> np.ndarray:
+    """All index pairs (i < j) whose SVCR differ, (K, 2)."""
+    i, j = np.triu_indices(len(svcr), k=1)
+    keep = np.abs(svcr[i] - svcr[j]) > min_gap
+    return np.stack([i[keep], j[keep]], axis=1)
+
+
+def path_log_likelihoods(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch,
+                         successors: torch.Tensor | None = None) -> torch.Tensor:
+    """log P(path) [B] of each sample's cell path under the max-ent policy with the sample's own horizon."""
+    succ = mdp.successors_torch() if successors is None else successors
+    horizons = batch.lengths - 1
+    t_max = int(horizons.max()) if len(horizons) else 0
+    policy = soft_value_iteration(mdp, reward.double(), horizon=t_max, successors=succ)
+    rows = torch.arange(len(batch))
+    total = torch.zeros(len(batch), dtype=torch.float64)
+    for k in range(t_max):
+        active = k < horizons
+        step = (t_max - horizons + k).clamp(0, max(t_max - 1, 0))
+        s = batch.paths[:, k].clamp(min=0)
+        s_next = batch.paths[:, k + 1].clamp(min=0)
+        match = succ[s] == s_next[:, None]
+        log_pi = policy.log_pi[step, rows, s]
+        step_ll = torch.logsumexp(log_pi.masked_fill(~match, -torch.inf), dim=-1)
+        total = total + torch.where(active, step_ll, torch.zeros_like(step_ll))
+    return total

@@ -1,0 +1,119 @@
+"""MEDIRL and ranking terms: gradients against independent computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from solonav.demos.samples import DemoSample
+from solonav.irl import RewardNet, RewardNetConfig
+from solonav.irl.medirl import (
+    SampleBatch,
+    discounted_returns,
+    distinct_pairs,
+    expected_svf_per_horizon,
+    medirl_loss,
+    pair_accuracy,
+    path_log_likelihoods,
+    ranking_loss,
+)
+from solonav.mdp import GridMDP, expected_svf, path_log_likelihood, soft_value_iteration
+
+MDP = GridMDP(3, 3)
+
+
+def sample(path, svcr=0.0, features=None, seed=0):
+    feats = np.random.default_rng(seed).normal(size=(6, 3, 3)).astype(np.float32) if features is None else features
+    return DemoSample(feats, np.array(path), svcr, 0, 1.0, "e", "d", 0, 1)
+
+
+PATHS = [[7, 4, 1], [7, 8, 5, 2, 1], [7, 6], [7, 4, 3, 0]]
+
+
+def test_per_horizon_svf_equals_separate_solves():
+    reward = torch.tensor(np.random.default_rng(0).normal(size=(4, 3, 3)))
+    batch = SampleBatch.from_samples([sample(p) for p in PATHS])
+    svf = expected_svf_per_horizon(MDP, reward, batch.paths[:, 0], batch.lengths - 1)
+    for b, path in enumerate(PATHS):
+        single = expected_svf(MDP, soft_value_iteration(MDP, reward[b], horizon=len(path) - 1), 7)[0]
+        np.testing.assert_allclose(svf[b].numpy(), single.numpy(), atol=1e-12)
+
+
+def test_per_horizon_likelihood_equals_separate_solves():
+    reward = torch.tensor(np.random.default_rng(1).normal(size=(4, 3, 3)))
+    batch = SampleBatch.from_samples([sample(p) for p in PATHS])
+    ll = path_log_likelihoods(MDP, reward, batch)
+    for b, path in enumerate(PATHS):
+        policy = soft_value_iteration(MDP, reward[b], horizon=len(path) - 1)
+        assert float(ll[b]) == pytest.approx(float(path_log_likelihood(MDP, policy, torch.tensor([path]))), abs=1e-10)
+
+
+def test_medirl_gradient_is_the_svf_difference_and_the_likelihood_gradient():
+    reward = torch.tensor(np.random.default_rng(2).normal(size=(4, 3, 3)), requires_grad=True)
+    batch = SampleBatch.from_samples([sample(p) for p in PATHS])
+    loss, diff = medirl_loss(MDP, reward, batch)
+    (grad,) = torch.autograd.grad(loss, reward)
+    np.testing.assert_allclose(grad.reshape(4, -1).numpy(), -diff.numpy() / 4, atol=1e-12)
+    nll = -path_log_likelihoods(MDP, reward, batch).mean()
+    (grad_nll,) = torch.autograd.grad(nll, reward)
+    np.testing.assert_allclose(grad.numpy(), grad_nll.numpy(), atol=1e-10)
+
+
+def test_discounted_returns_by_hand():
+    reward = torch.arange(9, dtype=torch.float64).reshape(1, 3, 3)
+    batch = SampleBatch.from_samples([sample([7, 4, 1])])
+    assert float(discounted_returns(reward, batch, 0.5)[0]) == pytest.approx(7 + 0.5 * 4 + 0.25 * 1)
+
+
+def test_ranking_loss_by_hand_and_pair_accuracy():
+    r_i, r_j = torch.tensor([2.0, 0.0]), torch.tensor([0.0, 1.0])
+    s_i, s_j = torch.tensor([0.1, 0.5]), torch.tensor([0.3, 0.2])
+    # Pair 0: i better (R 2 vs 0): -log(e^2/(e^2+1)); pair 1: j better (R 1 vs 0): -log(e/(e+1)).
+    expected = (np.log1p(np.exp(-2.0)) + np.log1p(np.exp(-1.0))) / 2
+    assert float(ranking_loss(r_i, r_j, s_i, s_j)) == pytest.approx(expected)
+    assert pair_accuracy(np.array([2.0, 0.0, 1.0]), np.array([0.1, 0.3, 0.2]),
+                         np.array([[0, 1], [1, 2], [0, 2]])) == pytest.approx(1.0)
+    np.testing.assert_array_equal(distinct_pairs(np.array([0.0, 0.0, 1.0])), [[0, 2], [1, 2]])
+
+
+def toy_samples(n: int, seed: int) -> list:
+    """Samples whose SVCR is how much 'social' feature (channel 5) their path crosses: learnable from features."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        feats = rng.normal(size=(6, 3, 3)).astype(np.float32)
+        path = PATHS[k % len(PATHS)]
+        cost = float(feats[5].reshape(-1)[path].sum())
+        out.append(sample(path, svcr=max(0.0, cost + 2.0), features=feats))
+    return out
+
+
+def test_ranking_term_alone_trains_theta_and_raises_accuracy():
+    torch.manual_seed(0)
+    net = RewardNet(RewardNetConfig(hidden=(16, 16)))
+    train = SampleBatch.from_samples(toy_samples(64, 0))
+    test = SampleBatch.from_samples(toy_samples(64, 1))
+    pairs = distinct_pairs(train.svcr.numpy())
+    test_pairs = distinct_pairs(test.svcr.numpy())
+
+    def accuracy() -> float:
+        with torch.no_grad():
+            return pair_accuracy(discounted_returns(net(test.features), test, 0.95).numpy(), test.svcr.numpy(),
+                                 test_pairs)
+
+    before = accuracy()
+    theta0 = [p.detach().clone() for p in net.parameters()]
+    optimizer = torch.optim.Adam(net.parameters(), lr=1e-2)
+    idx = torch.from_numpy(pairs)
+    for _ in range(150):
+        returns = discounted_returns(net(train.features), train, 0.95)
+        loss = ranking_loss(returns[idx[:, 0]], returns[idx[:, 1]], train.svcr[idx[:, 0]], train.svcr[idx[:, 1]])
+        optimizer.zero_grad()
+        loss.backward()
+        assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in net.parameters())
+        optimizer.step()
+    changed = sum(float((p.detach() - q).abs().sum()) for p, q in zip(net.parameters(), theta0, strict=True))
+    assert changed > 0.1
+    after = accuracy()
+    assert after > before + 0.2 and after > 0.85

@@ -1,0 +1,152 @@
+"""The training loop: T-MEDIRL vs MEDIRL, checkpoints and resume, model files."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from solonav.demos.recording import DemoDataset
+from solonav.features import FeatureStack, LocalGrid
+from solonav.irl import train as train_module
+from solonav.irl.train import TrainConfig, load_reward_model, save_reward_model, train
+from solonav.utils.validation import ConfigError
+from tests.demos.test_samples_recording import straight_record
+from tests.irl.test_medirl import toy_samples
+
+SPEC = FeatureStack(LocalGrid(3, 3, 1.0)).spec
+
+
+def weights(net) -> list[np.ndarray]:
+    return [p.detach().numpy().copy() for p in net.state_dict().values()]
+
+
+def test_ranking_beats_plain_medirl_on_a_ranked_toy_set(tmp_path):
+    train_set, val_set = toy_samples(120, 0), toy_samples(60, 1)
+    config = dict(steps=150, pairs_per_step=16, eval_every=50, hidden=(16, 16))
+    tdirl = train(train_set, val_set, SPEC, TrainConfig(ranking=True, **config), tmp_path / "t.pt", progress=False)
+    dirl = train(train_set, val_set, SPEC, TrainConfig(ranking=False, **config), tmp_path / "d.pt", progress=False)
+    assert tdirl.metrics["val_ranking_accuracy"] > dirl.metrics["val_ranking_accuracy"] + 0.15
+    assert tdirl.metrics["val_ranking_accuracy"] > 0.8
+    log = (tmp_path / "t.csv").read_text().splitlines()
+    assert log[0].startswith("step,loss,medirl,ranking") and len(log) == 151
+
+
+def test_interrupted_run_resumes_to_identical_weights(tmp_path, monkeypatch):
+    samples, val = toy_samples(40, 0), toy_samples(20, 1)
+    config = TrainConfig(steps=60, checkpoint_every=25, eval_every=30, hidden=(8, 8))
+    full = train(samples, val, SPEC, config, tmp_path / "full.pt", progress=False)
+
+    original = train_module._save_checkpoint
+
+    def crash_after_first_checkpoint(*args, **kwargs):
+        original(*args, **kwargs)
+        raise KeyboardInterrupt("killed")
+
+    monkeypatch.setattr(train_module, "_save_checkpoint", crash_after_first_checkpoint)
+    with pytest.raises(KeyboardInterrupt):
+        train(samples, val, SPEC, config, tmp_path / "part.pt", progress=False)
+    monkeypatch.undo()
+    assert (tmp_path / "part.pt.ckpt").exists() and not (tmp_path / "part.pt").exists()
+    resumed = train(samples, val, SPEC, config, tmp_path / "part.pt", progress=False, resume=True)
+    for a, b in zip(weights(full.net), weights(resumed.net), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert resumed.log == full.log
+    assert not (tmp_path / "part.pt.ckpt").exists()
+
+
+def test_resume_refuses_a_checkpoint_of_another_configuration(tmp_path, monkeypatch):
+    samples = toy_samples(30, 0)
+    original = train_module._save_checkpoint
+
+    def crash(*args, **kwargs):
+        original(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_module, "_save_checkpoint", crash)
+    with pytest.raises(KeyboardInterrupt):
+        train(samples, [], SPEC, TrainConfig(steps=30, checkpoint_every=10), tmp_path / "m.pt", progress=False)
+    monkeypatch.undo()
+    with pytest.raises(ConfigError, match="another configuration"):
+        train(samples, [], SPEC, TrainConfig(steps=30, checkpoint_every=10, lr=0.1), tmp_path / "m.pt",
+              progress=False, resume=True)
+
+
+def test_model_round_trip_and_refusal_of_a_mismatched_grid(tmp_path):
+    result = train(toy_samples(30, 0), [], SPEC, TrainConfig(steps=5), tmp_path / "m.pt", progress=False)
+    net, record = load_reward_model(tmp_path / "m.pt", SPEC)
+    for a, b in zip(weights(result.net), weights(net), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert record["feature_spec"]["rows"] == 3
+    assert json.loads((tmp_path / "m.json").read_text())["train_config"]["steps"] == 5
+    with pytest.raises(ConfigError, match="grid 3x3 vs 31x31"):
+        load_reward_model(tmp_path / "m.pt", FeatureStack(LocalGrid(31, 31, 0.1)).spec)
+    (tmp_path / "junk.pt").write_bytes(b"junk")
+    with pytest.raises(ConfigError, match="not a readable solonav reward model"):
+        load_reward_model(tmp_path / "junk.pt")
+    # A pickle that would run code is refused by weights_only loading.
+    torch.save({"record_json": "{}", "state_dict": {}, "evil": os.system}, tmp_path / "evil.pt")
+    with pytest.raises(ConfigError, match="not a readable"):
+        load_reward_model(tmp_path / "evil.pt")
+    save_reward_model(tmp_path / "n.pt", net, SPEC)
+    assert load_reward_model(tmp_path / "n.pt")[1]["train_config"] is None
+
+
+def test_all_equal_svcr_is_a_clear_error(tmp_path):
+    samples = toy_samples(10, 0)
+    for s in samples:
+        s.svcr = 0.0
+    with pytest.raises(ConfigError, match="same SVCR"):
+        train(samples, [], SPEC, TrainConfig(steps=2), tmp_path / "m.pt", progress=False)
+
+
+@pytest.fixture
+def small_dataset(tmp_path):
+    dataset = DemoDataset.open(tmp_path / "demos", create=True)
+    for k in range(12):
+        dataset.add(straight_record(jolt_at=(3 + k) if k % 2 else None, episode_id=f"e{k:02d}"),
+                    "train" if k < 9 else "test")
+    return tmp_path / "demos"
+
+
+def run_cli(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "solonav.cli.main", *args], capture_output=True, text=True, **kwargs)
+
+
+def test_train_killed_and_resumed_from_the_command_line(tmp_path, small_dataset):
+    common = ["train", "--data", str(small_dataset), "--steps", "300", "--checkpoint-every", "10", "--quiet",
+              "--hidden", "8,8"]
+    full = run_cli(*common, "--out", str(tmp_path / "full.pt"), check=True)
+    assert json.loads(full.stdout)["steps"] == 300
+    target = tmp_path / "killed.pt"
+    proc = subprocess.Popen([sys.executable, "-m", "solonav.cli.main", *common, "--out", str(target)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = tmp_path / "killed.pt.ckpt"
+    deadline = time.time() + 60
+    while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.002)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert ckpt.exists() and not target.exists(), "the run finished before it could be killed"
+    run_cli(*common, "--out", str(target), "--resume", check=True)
+    a, _ = load_reward_model(tmp_path / "full.pt")
+    b, _ = load_reward_model(target)
+    for x, y in zip(weights(a), weights(b), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_eval_irl_command(tmp_path, small_dataset):
+    run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "m.pt"), "--steps", "20", "--quiet",
+            check=True)
+    out = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--json", check=True)
+    result = json.loads(out.stdout)
+    assert {"ranking_accuracy", "pairs", "nll_per_move", "samples"} <= set(result)
+    bad = run_cli("eval-irl", "--model", str(tmp_path / "nope.pt"), "--data", str(small_dataset))
+    assert bad.returncode == 2 and "does not exist" in bad.stderr
