@@ -263,6 +263,10 @@ def build_parser() -> argparse.ArgumentParser:
     from solonav.cli import irl
 
     irl.register(sub)
+
+    from solonav.cli import demos as demos_cli
+
+    demos_cli.register(sub)
     return parser
 
 

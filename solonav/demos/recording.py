@@ -214,14 +214,17 @@ def assign_split(episode_index: int, seed: int, fractions: tuple[float, float, f
 
 
 def record_episode(world, policy, scene, *, episode_id: str, demonstrator: dict, scenario: str, split: str,
-                   index: int) -> EpisodeRecord:
-    """Run ``policy`` through ``scene`` in ``world`` and record everything (states, commands, scans, events)."""
+                   index: int, known_map: bool = False) -> EpisodeRecord:
+    """Run ``policy`` through ``scene`` in ``world`` and record everything (states, commands, scans, events).
+
+    With ``known_map`` the policy is told the scene's static obstacles at reset (an operator who sees the room).
+    """
     import dataclasses
 
     from solonav import __version__
 
     observation = world.reset(scene)
-    policy.reset(world.episode_info())
+    policy.reset(world.episode_info(known_map and len(scene.obstacles) > 0))
     scans = [observation.scan.ranges]
     angles = observation.scan.angles
     while not world.done:

@@ -1,0 +1,251 @@
+"""Collect demonstrations: run a demonstrator through scenario cases and store each episode in a DemoDataset.
+
+:func:`collect` runs case ``start + i`` (``i < episodes``) of the scenario's CrowdNav ``split`` (the seeds: val
+0+i, test 1000+i, train 2000+i) with a fresh world and demonstrator per episode, records it with
+:func:`~solonav.demos.recording.record_episode` and adds it to the dataset folder under the *dataset* split that
+:func:`~solonav.demos.recording.assign_split` gives the case (a hash of the case seed and ``split_seed``, so every
+demonstrator's episode of one case lands in the same train/val/test split and no scene leaks across splits).
+
+The robot is visible to the people by default: an invisible robot is never avoided, so the people's motion does
+not depend on the demonstrator at all and a disturbance ranking (SVCR) has nothing to rank. The demonstrators are
+told the scene's static map (an operator sees the furniture); the people they perceive through the observation.
+
+Everything is reproducible: the demonstrator's noise stream for an episode is seeded from ``(seed, case seed)``,
+the world from the case, and the files carry no time stamps, so the same call writes byte-identical files,
+whatever the number of worker processes.
+
+:func:`episode_stats` and :func:`summarize` measure what the demonstrations are like (success, time, closest
+approach, how much the people had to change their velocity), for ``solonav demos info``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import sys
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from solonav.demos.demonstrators import make_demonstrator
+from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode
+from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
+from solonav.sim.world import HumanConfig, World, WorldConfig
+from solonav.utils.validation import ConfigError, check_in
+
+SUDDEN_CHANGE = 0.5  # m/s within one step: a person's sudden velocity change (the summary's simple proxy)
+NEARBY = 2.0  # m: people this close to the robot (centre to centre) count for the nearby velocity change
+
+
+def episode_id(demonstrator: str, scenario: str, split: str, index: int) -> str:
+    """The id of a collected episode: ``<demonstrator>-<scenario>-<split>-<index:05d>``."""
+    return f"{demonstrator}-{scenario}-{split}-{int(index):05d}"
+
+
+def scene_time_limit(scene, config: WorldConfig) -> float:
+    """CrowdNav's time limit, or for a longer crossing (the 20 m hall) enough time to cross it slowly: at least
+    ``2.5 x`` the straight-line travel time at ``v_pref`` plus 5 s."""
+    distance = float(np.linalg.norm(np.asarray(scene.robot_goal) - np.asarray(scene.robot_start)))
+    return max(config.time_limit, 2.5 * distance / config.robot.v_pref + 5.0)
+
+
+def default_world_config(scenario: str) -> WorldConfig:
+    """CrowdNav's world, with the crowd model a scenario asks for (``extras["human_policy"]``, e.g. the hall)
+    and a time limit long enough for its crossing (:func:`scene_time_limit`)."""
+    scene = make_scene(scenario, "test", 0)
+    policy = scene.extras.get("human_policy")
+    config = WorldConfig()
+    if policy:
+        config = dataclasses.replace(config, humans=HumanConfig(policy=policy, orca=config.humans.orca,
+                                                                new_goal_on_arrival=policy == "social_force"))
+    return dataclasses.replace(config, time_limit=scene_time_limit(scene, config))
+
+
+@dataclass(frozen=True)
+class _Job:
+    demonstrator: str
+    overrides: tuple
+    scenario: str
+    split: str
+    index: int
+    seed: int
+    options: tuple
+    config: WorldConfig
+    known_map: bool
+    split_seed: int
+
+
+def _check_int(name: str, value: object, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def run_case(job: _Job) -> tuple[EpisodeRecord, str]:
+    """Record one episode (a fresh world and demonstrator) and its dataset split."""
+    scene = make_scene(job.scenario, job.split, job.index, **dict(job.options))
+    demonstrator = make_demonstrator(job.demonstrator, job.seed, **dict(job.overrides))
+    demonstrator.set_episode_seed(int(scene.seed))
+    meta = demonstrator.describe()
+    meta["known_map"] = job.known_map
+    record = record_episode(World(job.config), demonstrator, scene,
+                            episode_id=episode_id(job.demonstrator, job.scenario, job.split, job.index),
+                            demonstrator=meta, scenario=job.scenario, split=job.split, index=job.index,
+                            known_map=job.known_map)
+    record.meta["scenario_options"] = dict(job.options)
+    record.meta["robot_visible"] = bool(job.config.robot.visible)
+    dataset_split = assign_split(int(scene.seed), job.split_seed)
+    record.meta["dataset_split"] = dataset_split
+    return record, dataset_split
+
+
+def collect(demonstrator: str, scenario: str, episodes: int, out: str | Path, *, split: str = "train",
+            start: int = 0, world_config: WorldConfig | None = None, seed: int = 0, humans: int | None = None,
+            workers: int = 1, progress: bool = True, visible: bool = True, known_map: bool = True,
+            split_seed: int = 0, overrides: dict | None = None) -> list[str]:
+    """Record ``episodes`` episodes of ``demonstrator`` on ``scenario`` into the dataset folder ``out``.
+
+    ``split``/``start``: the scenario cases (CrowdNav seeds); ``world_config``: the world (default: CrowdNav's,
+    with the scenario's crowd model); ``visible``: the robot's visibility to the people (overrides the
+    config's); ``seed``: the demonstrator's noise seed; ``humans``: the scenario's number of people;
+    ``workers``: processes (the results never depend on it); ``known_map``: the demonstrator is told the static
+    obstacles; ``split_seed``: the dataset's train/val/test assignment; ``overrides``: demonstrator parameters.
+    Returns the episode ids in case order; an episode of the same id already in the dataset is replaced.
+    """
+    from solonav.demos.demonstrators import DEMONSTRATORS
+
+    check_in("demonstrator", demonstrator, DEMONSTRATORS)
+    check_in("split", split, SPLIT_OFFSETS)
+    episodes = _check_int("episodes", episodes, 1)
+    start = _check_int("start", start, 0)
+    seed = _check_int("seed", seed, 0)
+    workers = _check_int("workers", workers, 1)
+    split_seed = _check_int("split_seed", split_seed, 0)
+    if humans is not None:
+        humans = _check_int("humans", humans, 0)
+    if not isinstance(visible, bool):
+        raise ConfigError(f"visible must be true or false, got {visible!r}")
+    case_seed(split, start + episodes - 1)  # refuses a case range beyond the split, naming the case index
+    options = (("human_num", humans),) if humans is not None else ()
+    overrides = tuple(sorted((overrides or {}).items()))
+    make_demonstrator(demonstrator, seed, **dict(overrides))  # refuses bad parameters before any work
+    make_scene(scenario, split, start, **dict(options))  # refuses an unknown scenario or option up front
+    config = world_config if world_config is not None else default_world_config(scenario)
+    if not isinstance(config, WorldConfig):
+        raise ConfigError(f"world_config must be a WorldConfig, got {type(config).__name__}")
+    config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=visible))
+    jobs = [_Job(demonstrator, overrides, scenario, split, start + i, seed, options, config, known_map, split_seed)
+            for i in range(episodes)]
+    dataset = DemoDataset.open(out, create=True)
+    ids = []
+    bar = _progress_bar(len(jobs), f"{demonstrator} on {scenario}", progress)
+    try:
+        for record, dataset_split in _run(jobs, workers):
+            dataset.add(record, dataset_split)
+            ids.append(record.episode_id)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(record.meta["outcome"])
+    finally:
+        if bar is not None:
+            bar.close()
+    return ids
+
+
+def _run(jobs: list[_Job], workers: int):
+    if workers <= 1 or len(jobs) < 2:
+        for job in jobs:
+            yield run_case(job)
+        return
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    with ctx.Pool(min(workers, len(jobs))) as pool:
+        yield from pool.imap(run_case, jobs, chunksize=max(1, len(jobs) // (workers * 8)))
+
+
+def _progress_bar(total: int, desc: str, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="ep", file=sys.stderr, leave=False)
+
+
+# --- what the demonstrations are like --------------------------------------------------------------------
+def episode_stats(record: EpisodeRecord, *, sudden_change: float = SUDDEN_CHANGE,
+                  nearby: float = NEARBY) -> dict:
+    """One episode's outcome, time, path length, closest approach and disturbance of the people.
+
+    ``sudden_per_step``: the mean over steps of the number of people whose velocity changed by more than
+    ``sudden_change`` (m/s) in that step (whoever caused it); ``nearby_dv``: the mean over steps of the summed
+    velocity change (m/s) of the people within ``nearby`` metres of the robot, the share of the crowd's
+    reactions that the robot is most likely to have caused.
+    """
+    steps = record.n_steps
+    gaps = (np.linalg.norm(record.human_pos - record.robot_pos[:, None], axis=-1) - record.human_radius[None]
+            - record.robot_radius)
+    path = float(np.linalg.norm(np.diff(record.robot_pos, axis=0), axis=1).sum())
+    if steps and record.human_pos.shape[1]:
+        dv = np.linalg.norm(np.diff(record.human_vel, axis=0), axis=-1)  # (T, N)
+        near = np.linalg.norm(record.human_pos[1:] - record.robot_pos[1:, None], axis=-1) < nearby
+        sudden = float((dv > sudden_change).sum(axis=1).mean())
+        nearby_dv = float((dv * near).sum(axis=1).mean())
+    else:
+        sudden = nearby_dv = 0.0
+    return {"outcome": str(record.meta.get("outcome")), "time": float(record.times[-1]), "steps": steps,
+            "path_length": path, "min_separation": float(gaps.min()) if gaps.size else float("inf"),
+            "discomfort_steps": int(np.sum(record.events == "discomfort")),
+            "sudden_per_step": sudden, "nearby_dv": nearby_dv}
+
+
+def summarize(records: list[EpisodeRecord]) -> dict[str, dict]:
+    """Per demonstrator: episodes, success/collision/timeout rates, mean time of successes, mean closest
+    approach, collisions, and the mean disturbance measures of :func:`episode_stats`."""
+    groups: dict[str, list[dict]] = {}
+    for record in records:
+        name = str(record.meta.get("demonstrator", {}).get("name"))
+        groups.setdefault(name, []).append(episode_stats(record))
+    out = {}
+    for name in sorted(groups):
+        stats = groups[name]
+        outcomes = Counter(s["outcome"] for s in stats)
+        n = len(stats)
+        times = [s["time"] for s in stats if s["outcome"] == "success"]
+        out[name] = {
+            "episodes": n,
+            "success_rate": outcomes["success"] / n,
+            "collision_rate": outcomes["collision"] / n,
+            "timeout_rate": outcomes["timeout"] / n,
+            "collisions": outcomes["collision"],
+            "mean_time": float(np.mean(times)) if times else None,
+            "mean_min_separation": float(np.mean([s["min_separation"] for s in stats])),
+            "mean_path_length": float(np.mean([s["path_length"] for s in stats])),
+            "sudden_per_step": float(np.mean([s["sudden_per_step"] for s in stats])),
+            "nearby_dv": float(np.mean([s["nearby_dv"] for s in stats])),
+        }
+    return out
+
+
+def dataset_info(root: str | Path, *, stats: bool = True) -> dict:
+    """What a dataset folder holds: episodes per split, demonstrator and outcome, refused files, and (``stats``)
+    :func:`summarize` of its loadable episodes."""
+    dataset = DemoDataset.open(root)
+    entries = dataset.entries
+    info = {
+        "root": str(dataset.root),
+        "episodes": len(entries),
+        "digest": dataset.digest(),
+        "splits": dict(sorted(Counter(e["split"] for e in entries).items())),
+        "demonstrators": dict(sorted(Counter(str(e.get("demonstrator")) for e in entries).items())),
+        "outcomes": dict(sorted(Counter(str(e.get("outcome")) for e in entries).items())),
+    }
+    records = dataset.episodes()  # checks every file, so that the refusals are reported
+    info["problems"] = list(dataset.problems)
+    if stats:
+        info["summary"] = summarize(records)
+    return info
+
+
+__all__ = ["collect", "dataset_info", "default_world_config", "episode_id", "episode_stats",
+           "run_case", "summarize"]

@@ -1,0 +1,152 @@
+"""Collecting demonstrations: a loadable dataset split by case, byte-for-byte reproducible, whatever the workers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from solonav.cli.demos import register
+from solonav.demos.collect import collect, dataset_info, episode_stats, summarize
+from solonav.demos.recording import DemoDataset, assign_split
+from solonav.sim.scenarios import case_seed
+from solonav.utils.validation import ConfigError
+
+
+def _files(root) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(root.iterdir())}
+
+
+def test_collect_writes_a_loadable_dataset_split_by_case(tmp_path):
+    out = tmp_path / "ds"
+    ids = collect("careful", "circle_crossing", 6, out, split="val", start=2, progress=False)
+    assert ids == [f"careful-circle_crossing-val-{i:05d}" for i in range(2, 8)]
+    collect("reckless", "circle_crossing", 6, out, split="val", start=2, progress=False)
+    dataset = DemoDataset.open(out)
+    records = dataset.episodes()
+    assert len(records) == 12 and not dataset.problems
+    for entry in dataset.entries:
+        index = int(entry["episode_id"].rsplit("-", 1)[1])
+        assert entry["split"] == assign_split(case_seed("val", index), 0)
+    by_case = {}
+    for entry in dataset.entries:
+        by_case.setdefault(entry["episode_id"].rsplit("-", 1)[1], set()).add(entry["split"])
+    assert all(len(splits) == 1 for splits in by_case.values())  # every demonstrator's take of a case: one split
+    record = records[0]
+    assert record.meta["robot_visible"] is True and record.meta["demonstrator"]["name"] == "careful"
+    assert record.meta["seed"] == case_seed("val", 2) and record.meta["scenario"] == "circle_crossing"
+    assert record.meta["dataset_split"] == dataset.entries[0]["split"]
+    summary = summarize(records)
+    assert set(summary) == {"careful", "reckless"} and summary["careful"]["episodes"] == 6
+    assert summary["reckless"]["mean_min_separation"] < summary["careful"]["mean_min_separation"]
+
+
+def test_same_arguments_same_bytes_and_workers_do_not_matter(tmp_path):
+    args = ("noisy", "circle_crossing", 4, )
+    collect(*args, tmp_path / "a", split="val", seed=3, progress=False)
+    collect(*args, tmp_path / "b", split="val", seed=3, progress=False)
+    collect(*args, tmp_path / "c", split="val", seed=3, workers=2, progress=False)
+    a, b, c = (_files(tmp_path / k) for k in "abc")
+    assert a == b == c
+    assert DemoDataset.open(tmp_path / "a").digest() == DemoDataset.open(tmp_path / "c").digest()
+    collect(*args, tmp_path / "d", split="val", seed=4, progress=False)
+    assert DemoDataset.open(tmp_path / "d").digest() != DemoDataset.open(tmp_path / "a").digest()
+    # Collecting again into the same folder replaces the episodes by identical ones.
+    collect(*args, tmp_path / "a", split="val", seed=3, progress=False)
+    assert _files(tmp_path / "a") == b
+
+
+def test_truncated_episode_is_refused_by_name_and_the_rest_loads(tmp_path, capsys):
+    out = tmp_path / "ds"
+    ids = collect("normal", "circle_crossing", 3, out, split="val", progress=False)
+    victim = out / f"{ids[1]}.npz"
+    victim.write_bytes(victim.read_bytes()[:500])
+    dataset = DemoDataset.open(out)
+    records = dataset.episodes()
+    assert [r.episode_id for r in records] == [ids[0], ids[2]]
+    assert len(dataset.problems) == 1 and victim.name in dataset.problems[0]
+    info = dataset_info(out)
+    assert info["episodes"] == 3 and victim.name in info["problems"][0]
+    assert info["summary"]["normal"]["episodes"] == 2
+    assert _cli(["demos", "info", str(out), "--strict"]) == 1
+    printed = capsys.readouterr().out
+    assert "refused" in printed and victim.name in printed
+
+
+def test_invisible_robot_leaves_the_people_unmoved(tmp_path):
+    collect("careful", "circle_crossing", 2, tmp_path / "ds", split="val", visible=False, progress=False)
+    collect("reckless", "circle_crossing", 2, tmp_path / "ds", split="val", visible=False, progress=False)
+    records = {r.episode_id: r for r in DemoDataset.open(tmp_path / "ds").episodes()}
+    for i in range(2):
+        careful = records[f"careful-circle_crossing-val-{i:05d}"]
+        reckless = records[f"reckless-circle_crossing-val-{i:05d}"]
+        assert careful.meta["robot_visible"] is False
+        k = min(len(careful.times), len(reckless.times))
+        np.testing.assert_array_equal(careful.human_pos[:k], reckless.human_pos[:k])
+
+
+def test_episode_stats_of_a_record(tmp_path):
+    collect("hurried", "circle_crossing", 1, tmp_path / "ds", split="val", humans=3, progress=False)
+    (record,) = DemoDataset.open(tmp_path / "ds").episodes()
+    assert record.human_pos.shape[1] == 3 and record.meta["scenario_options"] == {"human_num": 3}
+    stats = episode_stats(record)
+    assert stats["steps"] == record.n_steps and stats["time"] == pytest.approx(0.25 * record.n_steps)
+    assert stats["path_length"] > 7.0 and stats["sudden_per_step"] >= 0 and stats["nearby_dv"] >= 0
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"episodes": 0}, "episodes"),
+    ({"workers": 0}, "workers"),
+    ({"split": "dev"}, "split"),
+    ({"demonstrator": "nobody"}, "demonstrator"),
+    ({"scenario": "moon"}, "scenario"),
+    ({"start": 99, "split": "val", "episodes": 2}, "case index"),
+    ({"start": -1}, "start"),
+    ({"seed": -2}, "seed"),
+    ({"humans": -1}, "humans"),
+    ({"overrides": {"wings": 2}}, "wings"),
+    ({"overrides": {"safety_space": -1}}, "demonstrator.safety_space"),
+    ({"visible": "yes"}, "visible"),
+    ({"world_config": {"time_step": 0.1}}, "world_config"),
+])
+def test_bad_arguments_name_the_field(tmp_path, kwargs, field):
+    call = {"demonstrator": "careful", "scenario": "circle_crossing", "episodes": 1, "out": tmp_path / "ds",
+            "progress": False, **kwargs}
+    with pytest.raises(ConfigError, match=field):
+        collect(**call)
+    assert not (tmp_path / "ds").exists()  # refused before anything is written
+
+
+def _cli(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="solonav")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"error: {exc}")
+        return 2
+
+
+def test_cli_collect_list_info(tmp_path, capsys):
+    out = str(tmp_path / "ds")
+    assert _cli(["demos", "list"]) == 0
+    listing = capsys.readouterr().out
+    assert all(name in listing for name in ("careful", "timid", "reckless", "sf_polite", "sf_pushy", "noisy"))
+    assert _cli(["demos", "collect", "--demonstrator", "timid", "--scenario", "circle_crossing", "--episodes", "2",
+                 "--split", "val", "--out", out, "--humans", "2", "--param", "speed=0.9", "--quiet"]) == 0
+    assert "wrote 2 episodes" in capsys.readouterr().out
+    records = DemoDataset.open(out).episodes()
+    assert records[0].meta["demonstrator"]["params"]["speed"] == 0.9
+    assert records[0].human_pos.shape[1] == 2
+    assert _cli(["demos", "info", out, "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["episodes"] == 2 and info["demonstrators"] == {"timid": 2} and info["problems"] == []
+    assert _cli(["demos", "collect", "--demonstrator", "timid", "--episodes", "0", "--out", out]) == 2
+    assert "--episodes" in capsys.readouterr().out
+    assert _cli(["demos", "collect", "--demonstrator", "timid", "--episodes", "1", "--out", out,
+                 "--param", "shyness=3"]) == 2
+    assert "shyness" in capsys.readouterr().out
+    assert _cli(["demos", "info", str(tmp_path / "nothing")]) == 2
