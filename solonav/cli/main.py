@@ -19,7 +19,7 @@ SPLITS = ("val", "test", "train")
 def _world_config(args: argparse.Namespace):
     """A WorldConfig from --config (YAML) and the command-line overrides."""
     from solonav.sim.robot import RobotConfig
-    from solonav.sim.world import HumanConfig, WorldConfig
+    from solonav.sim.world import WorldConfig
     from solonav.utils.validation import config_from_dict
 
     config = WorldConfig()
@@ -41,8 +41,8 @@ def _world_config(args: argparse.Namespace):
     humans = config.humans
     human_policy = args.human_policy or _scenario_human_policy(args.scenario)
     if human_policy:
-        humans = HumanConfig(policy=human_policy, orca=humans.orca,
-                             new_goal_on_arrival=humans.new_goal_on_arrival or human_policy == "social_force")
+        humans = dataclasses.replace(humans, policy=human_policy,
+                                     new_goal_on_arrival=humans.new_goal_on_arrival or human_policy == "social_force")
     return dataclasses.replace(config, robot=robot, humans=humans)
 
 

@@ -32,7 +32,7 @@ import numpy as np
 from solonav.demos.demonstrators import make_demonstrator
 from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
-from solonav.sim.world import HumanConfig, World, WorldConfig
+from solonav.sim.world import World, WorldConfig
 from solonav.utils.validation import ConfigError, check_in
 
 SUDDEN_CHANGE = 0.5  # m/s within one step: a person's sudden velocity change (the summary's simple proxy)
@@ -58,8 +58,8 @@ def default_world_config(scenario: str) -> WorldConfig:
     policy = scene.extras.get("human_policy")
     config = WorldConfig()
     if policy:
-        config = dataclasses.replace(config, humans=HumanConfig(policy=policy, orca=config.humans.orca,
-                                                                new_goal_on_arrival=policy == "social_force"))
+        config = dataclasses.replace(config, humans=dataclasses.replace(
+            config.humans, policy=policy, new_goal_on_arrival=policy == "social_force"))
     return dataclasses.replace(config, time_limit=scene_time_limit(scene, config))
 
 

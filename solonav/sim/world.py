@@ -37,6 +37,7 @@ from solonav.sim.robot import (
 )
 from solonav.sim.scenarios import Scene
 from solonav.sim.sensors import Lidar, LidarConfig, LidarScan, PeopleTracker, PeopleTracks, TrackerConfig
+from solonav.sim.social_force import SocialForceParams
 from solonav.utils.validation import ConfigError, check_in, check_positive
 
 
@@ -47,6 +48,7 @@ class HumanConfig:
     policy: str = "orca"
     orca: ORCAParams = field(default_factory=ORCAParams)
     new_goal_on_arrival: bool = False
+    social_force: SocialForceParams = field(default_factory=SocialForceParams)
 
     def __post_init__(self) -> None:
         check_in("humans.policy", self.policy, ("orca", "social_force"))
@@ -188,9 +190,9 @@ class World:
         self.robot_config = self.config.robot
         self.time_step = self.config.time_step
         if human_policy is None:
-            options = {}
-            if self.config.humans.policy == "orca":
-                options = {k: getattr(self.config.humans.orca, k) for k in ORCAParams.__dataclass_fields__}
+            humans = self.config.humans
+            params = humans.orca if humans.policy == "orca" else humans.social_force
+            options = {k: getattr(params, k) for k in type(params).__dataclass_fields__}
             human_policy = make_human_policy(self.config.humans.policy, **options)
         self.human_policy = human_policy
         self.lidar = Lidar(self.config.lidar)

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The T-DIRL vs DIRL pipeline: demonstrations of uneven quality from every scripted demonstrator, SoLo T-DIRL
+# (T-MEDIRL) and SoLo DIRL (MEDIRL) trained on the same data, and both measured on held-out pairs.
+#   bash scripts/irl_pipeline.sh [OUT_DIR] [EPISODES_PER_DEMONSTRATOR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-out/irl}
+episodes=${2:-30}
+bin=${SOLONAV:-.venv/bin/solonav}
+mkdir -p "$out"
+for demonstrator in careful normal timid hurried reckless sf_polite sf_pushy noisy; do
+  "$bin" demos collect --demonstrator "$demonstrator" --scenario circle_crossing --split train \
+    --episodes "$episodes" --out "$out/demos" --quiet --workers 2
+done
+"$bin" demos info "$out/demos"
+"$bin" train --data "$out/demos" --out "$out/tdirl.pt" --quiet
+"$bin" train --data "$out/demos" --out "$out/dirl.pt" --no-ranking --quiet
+echo "SoLo T-DIRL (held-out test pairs):"
+"$bin" eval-irl --model "$out/tdirl.pt" --data "$out/demos" --split test --json
+echo "SoLo DIRL (held-out test pairs):"
+"$bin" eval-irl --model "$out/dirl.pt" --data "$out/demos" --split test --json
