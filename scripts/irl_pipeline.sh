@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/irl}
-episodes=${2:-30}
+episodes=${2:-60}
 bin=${SOLONAV:-.venv/bin/solonav}
 mkdir -p "$out"
 for demonstrator in careful normal timid hurried reckless sf_polite sf_pushy noisy; do

@@ -21,7 +21,8 @@ def register(sub) -> None:
     p.add_argument("--resolution", type=float, default=1.0, help="cell size (m); the paper trains 3x3 of 1 m")
     p.add_argument("--steps", type=int, default=1500)
     p.add_argument("--pairs", type=int, default=16, help="pairs of demonstrations per step")
-    p.add_argument("--ranking-weight", type=float, default=1.0)
+    p.add_argument("--ranking-weight", type=float, default=100.0,
+                   help="weight of the ranking loss against the MEDIRL loss")
     p.add_argument("--lr", type=float, default=3e-3)
     p.add_argument("--weight-decay", type=float, default=1e-4)
     p.add_argument("--hidden", default="32,32", help="hidden layer sizes of the per-cell MLP")

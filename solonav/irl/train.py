@@ -45,7 +45,7 @@ class TrainConfig:
     lr: float = 3e-3
     weight_decay: float = 1e-4
     ranking: bool = True
-    ranking_weight: float = 1.0
+    ranking_weight: float = 100.0
     return_gamma: float = 0.95
     hidden: tuple[int, ...] = (32, 32)
     seed: int = 0
