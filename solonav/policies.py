@@ -15,6 +15,8 @@ from solonav.utils.validation import check_in
 POLICIES: dict[str, str] = {
     "orca": "solonav.baselines.orca:ORCARobot",
     "straight": "solonav.baselines.straight:StraightToGoal",
+    "solo": "solonav.planning.local_planner:solo_policy",
+    "solo-dirl": "solonav.planning.local_planner:solo_dirl_policy",
 }
 
 

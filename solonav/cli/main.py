@@ -53,11 +53,18 @@ def _scenario_human_policy(scenario: str) -> str | None:
 
 
 def _policy_options(args: argparse.Namespace) -> dict:
+    options = {}
     if args.safety_space is not None:
         if args.policy != "orca":
             raise ConfigError(f"--safety-space applies to the orca policy only, not {args.policy!r}")
-        return {"safety_space": args.safety_space}
-    return {}
+        options["safety_space"] = args.safety_space
+    if getattr(args, "model", None) is not None:
+        if not args.policy.startswith("solo"):
+            raise ConfigError(f"--model applies to the solo policies only, not {args.policy!r}")
+        if not Path(args.model).is_file():
+            raise ConfigError(f"--model: no such file {args.model!r}")
+        options["model"] = args.model
+    return options
 
 
 def _specs(args: argparse.Namespace):
@@ -82,6 +89,7 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--humans", type=int, default=None, help="number of humans (scenario default otherwise)")
     p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
     p.add_argument("--safety-space", type=float, default=None, help="ORCA robot safety space (m)")
+    p.add_argument("--model", default=None, help="reward model for the solo policies (default: the shipped one)")
     p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
     p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
     p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
@@ -155,7 +163,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """The README's main job: the ORCA robot on CrowdNav's 500 circle-crossing test cases, both settings."""
+    """The README's main job: the shipped SoLo T-DIRL model beside the ORCA robot on CrowdNav's circle crossing."""
     from solonav.eval.metrics import aggregate
     from solonav.eval.runner import EpisodeSpec, run_episodes
     from solonav.policies import policy_factory
@@ -163,24 +171,29 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from solonav.sim.world import WorldConfig
 
     specs = [EpisodeSpec("circle_crossing", "test", i) for i in range(args.episodes)]
+    runs = [("solo", {}, True), ("orca", {"safety_space": 0.15}, True), ("solo", {}, False),
+            ("orca", {"safety_space": 0.0}, False)]
     rows = []
-    for visible, safety in ((False, 0.0), (True, 0.15)):
+    for policy, options, visible in runs:
         config = WorldConfig(robot=RobotConfig(visible=visible))
         t0 = time.perf_counter()
-        results = run_episodes(policy_factory("orca", safety_space=safety), specs, config, workers=args.workers)
+        results = run_episodes(policy_factory(policy, **options), specs, config, workers=args.workers)
         summary = aggregate([r.metrics for r in results])
-        summary.update(visible=visible, safety_space=safety, wall_time_s=time.perf_counter() - t0)
+        summary.update(policy=policy + (f" ({options['safety_space']})" if options else ""), visible=visible,
+                       plan_ms=1000 * sum(r.plan_time for r in results) / len(results),
+                       wall_time_s=time.perf_counter() - t0)
         rows.append(summary)
-    print(f"ORCA robot on CrowdNav circle_crossing, {args.episodes} test cases (CrowdNav published: "
-          "invisible 0.43 success / 10.86 s; visible with safety space 0.15: 0.99 / 12.29 s)")
-    header = ("visible", "safety", "success", "collision", "timeout", "time_s", "path_m", "discomfort", "invasion/m")
-    print("  ".join(f"{h:>10}" for h in header))
+    print(f"CrowdNav circle_crossing, {args.episodes} test cases (paper, SoLo T-DIRL: success 1.00, 10.41 s, "
+          "0.0112 invasions/m; CrowdNav ORCA: invisible 0.43 / 10.86 s, visible 0.99 / 12.29 s)")
+    header = ("policy", "visible", "success", "collision", "timeout", "time_s", "path_m", "discomfort",
+              "invasion/m", "plan_ms")
+    print("  ".join(f"{h:>11}" for h in header))
     for r in rows:
-        cells = (r["visible"], r["safety_space"], r["success_rate"], r["collision_rate"], r["timeout_rate"],
-                 r["nav_time"], r["path_length"], r["discomfort_freq"], r["invasion_rate"])
-        print("  ".join(f"{c:>10.3f}" if isinstance(c, float) else f"{c!s:>10}" for c in cells))
-    render = argparse.Namespace(policy="orca", scenario="circle_crossing", split="test", index=args.index,
-                                humans=None, visible=True, safety_space=0.15, kinematics="holonomic",
+        cells = (r["policy"], r["visible"], r["success_rate"], r["collision_rate"], r["timeout_rate"], r["nav_time"],
+                 r["path_length"], r["discomfort_freq"], r["invasion_rate"], r["plan_ms"])
+        print("  ".join(f"{c:>11.3f}" if isinstance(c, float) else f"{c!s:>11}" for c in cells))
+    render = argparse.Namespace(policy="solo", scenario="circle_crossing", split="test", index=args.index,
+                                humans=None, visible=True, safety_space=None, model=None, kinematics="holonomic",
                                 human_policy=None, config=None, out=str(Path(args.out_dir) / "demo.png"),
                                 gif=str(Path(args.out_dir) / "demo.gif"))
     return cmd_render(render)
@@ -253,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/features.png")
     p.set_defaults(func=cmd_features)
 
-    p = sub.add_parser("demo", help="the default job: ORCA on CrowdNav's circle-crossing test cases, with pictures")
+    p = sub.add_parser("demo", help="the default job: SoLo T-DIRL and ORCA on the circle crossing, with pictures")
     p.add_argument("--episodes", type=int, default=500)
     p.add_argument("--index", type=int, default=0, help="case drawn as PNG and GIF")
     p.add_argument("--out-dir", default="out")

@@ -1,0 +1,148 @@
+"""The SoLo local planner: features -> learned reward -> value iteration -> cell path -> local target -> PID.
+
+Every control step it places the local grid at the robot (facing the next waypoint, or the robot's heading),
+computes the feature layers from the robot's LiDAR scan, people tracks and local waypoints, evaluates the
+reward network on every cell, solves the grid MDP (finite-horizon value iteration, horizon H + W), follows the
+greedy cell path, and steers toward a point on it with the PID controller; the safety check has the last word.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from solonav.features import FeatureStack, LocalGrid, inputs_from_observation
+from solonav.features.stack import FeatureSpec
+from solonav.irl.reward_net import NumpyRewardFunction, RewardNet
+from solonav.irl.train import load_reward_model
+from solonav.mdp.planning import GridPlan, plan_on_grid
+from solonav.planning.controller import Controller, ControllerConfig
+from solonav.planning.safety import SafetyConfig, safe_command
+from solonav.sim.world import EpisodeInfo, Observation
+from solonav.utils.validation import ConfigError, check_in
+
+MODELS = Path(__file__).resolve().parents[1] / "data" / "models"
+DEFAULT_MODELS = {"solo": MODELS / "solo_tdirl.pt", "solo-dirl": MODELS / "solo_dirl.pt"}
+
+
+@dataclass(frozen=True)
+class LocalPlannerConfig:
+    frame: str = "waypoint"  # the grid faces the next waypoint ("waypoint") or the robot's heading ("heading")
+    lookahead: int = 2  # the local target is the path cell this many cells ahead (or the path's end)
+    goal_tolerance: float | None = None  # within this of the goal, steer at the goal itself (default: one cell)
+    use_tracker: bool = True
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+
+    def __post_init__(self) -> None:
+        check_in("planner.frame", self.frame, ("waypoint", "heading"))
+        if not isinstance(self.lookahead, int) or self.lookahead < 1:
+            raise ConfigError(f"planner.lookahead must be a positive integer, got {self.lookahead!r}")
+
+
+@dataclass
+class PlanStep:
+    """What one planning cycle decided (kept for plots and diagnostics)."""
+
+    features: np.ndarray
+    reward: np.ndarray
+    plan: GridPlan
+    target: np.ndarray
+    yaw: float
+    safety: str
+
+
+class SoloPlanner:
+    """A robot policy (``act(observation) -> command``) driven by a learned reward on the local grid."""
+
+    def __init__(self, net: RewardNet, spec: FeatureSpec, config: LocalPlannerConfig | None = None,
+                 name: str = "solo", predictor=None) -> None:
+        self.name = name
+        self.config = config or LocalPlannerConfig()
+        self.grid = LocalGrid(spec.rows, spec.cols, spec.resolution)
+        self.stack = FeatureStack(self.grid)
+        self.stack.spec.check_compatible(spec, what=f"{name} model")
+        self.reward_fn = NumpyRewardFunction(net)
+        self.controller = Controller(self.config.controller)
+        self.predictor = predictor
+        self.waypoints: np.ndarray | None = None
+        self.info: EpisodeInfo | None = None
+        self.last: PlanStep | None = None
+
+    @classmethod
+    def from_file(cls, path: str | Path | None = None, name: str = "solo", **kwargs) -> SoloPlanner:
+        """Load a trained reward model (the shipped default for ``name`` when no path is given)."""
+        if path is None:
+            if name not in DEFAULT_MODELS:
+                raise ConfigError(f"no default model for policy {name!r}; give a model path")
+            path = DEFAULT_MODELS[name]
+        net, record = load_reward_model(path)
+        return cls(net, FeatureSpec.from_dict(record["feature_spec"]), name=name, **kwargs)
+
+    def set_waypoints(self, waypoints: np.ndarray | None) -> None:
+        """The global path's waypoints (world frame); None means "the goal itself"."""
+        self.waypoints = None if waypoints is None else np.asarray(waypoints, dtype=float).reshape(-1, 2)
+
+    def reset(self, info: EpisodeInfo) -> None:
+        self.info = info
+        self.controller.reset()
+        if self.predictor is not None and hasattr(self.predictor, "reset"):
+            self.predictor.reset()
+
+    def _local_waypoints(self, observation: Observation) -> np.ndarray:
+        robot = observation.robot
+        if self.waypoints is None or len(self.waypoints) == 0:
+            return robot.goal[None]
+        # Drop waypoints already reached (within one cell) except the last.
+        d = np.linalg.norm(self.waypoints - robot.position, axis=1)
+        ahead = np.flatnonzero(d > self.grid.resolution)
+        first = int(ahead[0]) if len(ahead) else len(self.waypoints) - 1
+        self.waypoints = self.waypoints[first:]
+        return self.waypoints[: 3]
+
+    def act(self, observation: Observation):
+        if self.info is None:
+            raise RuntimeError(f"{self.name}.act called before reset")
+        robot = observation.robot
+        waypoints = self._local_waypoints(observation)
+        to_next = waypoints[0] - robot.position
+        if self.config.frame == "waypoint" and np.hypot(*to_next) > 1e-6:
+            yaw = math.atan2(to_next[1], to_next[0])
+        else:
+            yaw = robot.heading
+        predictions = None
+        if self.predictor is not None:
+            tracks = observation.people
+            predictions = self.predictor.predict_tracks(observation.time, tracks)
+        inputs = inputs_from_observation(observation, waypoints, yaw=yaw, predictions=predictions,
+                                         use_tracker=self.config.use_tracker)
+        features = self.stack.compute(inputs)
+        reward = self.reward_fn(features)
+        plan = plan_on_grid(reward, self.grid.robot_cell)
+        cells = np.array(plan.path)
+        k = min(self.config.lookahead, len(cells) - 1)
+        target = inputs.pose.to_world(self.grid.cell_to_local(cells[k]))
+        tolerance = self.config.goal_tolerance or self.grid.resolution
+        goal_distance = float(np.hypot(*(robot.goal - robot.position)))
+        if goal_distance <= tolerance or (len(waypoints) == 1 and goal_distance <= 1.5 * tolerance and k > 0):
+            target = robot.goal
+        command = self.controller.command(robot, target, self.info.robot, self.info.time_step)
+        report = safe_command(command, observation, self.info.time_step, self.config.safety)
+        self.last = PlanStep(features, reward, plan, target, yaw, report.reason)
+        return report.command
+
+
+def solo_policy(model: str | Path | None = None, **kwargs) -> SoloPlanner:
+    """The ``solo`` policy: SoLo T-DIRL, the shipped T-MEDIRL model unless ``model`` is given."""
+    return SoloPlanner.from_file(model, name="solo", **kwargs)
+
+
+def solo_dirl_policy(model: str | Path | None = None, **kwargs) -> SoloPlanner:
+    """The ``solo-dirl`` policy: SoLo DIRL, the shipped MEDIRL model unless ``model`` is given."""
+    return SoloPlanner.from_file(model, name="solo-dirl", **kwargs)
+
+
+__all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "solo_dirl_policy", "solo_policy"]
