@@ -280,6 +280,10 @@ def build_parser() -> argparse.ArgumentParser:
     from solonav.cli import demos as demos_cli
 
     demos_cli.register(sub)
+
+    from solonav.cli.predict import register as register_predict
+
+    register_predict(sub)
     return parser
 
 

@@ -46,9 +46,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--grid", type=int, default=None, help="social pooling grid cells per side")
     p.add_argument("--neighborhood", type=float, default=None, help="pooling square side (m)")
     p.add_argument("--no-rotate", action="store_true", help="no random-rotation augmentation")
+    p.add_argument("--flip", action="store_true", help="mirror half the windows at random (augmentation)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--out", default=None, help="weights .pt (record .json beside it); default out/predict/KIND-FOLD.pt")
-    p.add_argument("--checkpoint", default=None, help="checkpoint .pt, rewritten every epoch (default OUT.ckpt.pt)")
+    p.add_argument("--checkpoint", default=None,
+                   help="checkpoint .pt, rewritten every epoch (default out/predict/NAME.ckpt.pt)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
     p.add_argument("--json", action="store_true", help="print the record as JSON")
     p.set_defaults(func=cmd_train)
@@ -107,6 +109,8 @@ def _train_command(args: argparse.Namespace, mc, out: Path) -> str:
              "--threads", str(args.threads), "--out", str(out)]
     if args.no_rotate:
         parts.append("--no-rotate")
+    if args.flip:
+        parts.append("--flip")
     if args.data is not None:
         parts += ["--data", str(args.data)]
     return shlex.join(parts)
@@ -124,12 +128,12 @@ def cmd_train(args: argparse.Namespace) -> int:
     _threads(args)
     mc = _model_config(args)
     tc = TrainConfig(epochs=args.epochs, batch_windows=args.batch, lr=args.lr, seed=args.seed,
-                     rotate=not args.no_rotate)
+                     rotate=not args.no_rotate, flip=args.flip)
     root = resolve_data_root(args.data)
     out = Path(args.out) if args.out else Path("out") / "predict" / f"{args.model}-{args.fold}.pt"
     if out.suffix != ".pt":
         raise ConfigError(f"--out must end in .pt, got {str(out)!r}")
-    ckpt = Path(args.checkpoint) if args.checkpoint else out.with_suffix(".ckpt.pt")
+    ckpt = Path(args.checkpoint) if args.checkpoint else Path("out") / "predict" / f"{out.stem}.ckpt.pt"
     files = {s: split_files(root, args.fold, s) for s in ("train", "val")}
     if args.fold != ALL_RECORDINGS:
         files["test"] = split_files(root, args.fold, "test")
