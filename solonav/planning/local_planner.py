@@ -43,6 +43,27 @@ class LocalPlannerConfig:
             raise ConfigError(f"planner.lookahead must be a positive integer, got {self.lookahead!r}")
 
 
+class TrackPredictor:
+    """Keeps the people's track histories and predicts their paths with a trained predictor (solonav.predict).
+
+    ``predict_tracks(time, tracks)`` returns (N, T, 2) world points in the order of ``tracks.ids``, what the
+    predicted-trajectory layer takes; without it the layer uses constant velocity.
+    """
+
+    def __init__(self, predictor=None) -> None:
+        from solonav.predict import TrackHistory, default_predictor
+
+        self.predictor = predictor if predictor is not None else default_predictor()
+        self.history = TrackHistory.for_predictor(self.predictor)
+
+    def reset(self) -> None:
+        self.history.reset()
+
+    def predict_tracks(self, time: float, tracks) -> np.ndarray:
+        self.history.update(time, tracks)
+        return self.history.predict(self.predictor).points_for(tracks.ids)
+
+
 @dataclass
 class PlanStep:
     """What one planning cycle decided (kept for plots and diagnostics)."""
@@ -115,7 +136,7 @@ class SoloPlanner:
             yaw = robot.heading
         predictions = None
         if self.predictor is not None:
-            tracks = observation.people
+            tracks = observation.people if self.config.use_tracker else observation.humans
             predictions = self.predictor.predict_tracks(observation.time, tracks)
         inputs = inputs_from_observation(observation, waypoints, yaw=yaw, predictions=predictions,
                                          use_tracker=self.config.use_tracker)
@@ -135,8 +156,14 @@ class SoloPlanner:
         return report.command
 
 
-def solo_policy(model: str | Path | None = None, **kwargs) -> SoloPlanner:
-    """The ``solo`` policy: SoLo T-DIRL, the shipped T-MEDIRL model unless ``model`` is given."""
+def solo_policy(model: str | Path | None = None, *, learned_prediction: bool = False, **kwargs) -> SoloPlanner:
+    """The ``solo`` policy: SoLo T-DIRL, the shipped T-MEDIRL model unless ``model`` is given.
+
+    ``learned_prediction`` feeds the predicted-trajectory layer with the shipped trajectory predictor instead of
+    constant velocity (the shipped reward models were trained with constant-velocity features).
+    """
+    if learned_prediction:
+        kwargs["predictor"] = TrackPredictor()
     return SoloPlanner.from_file(model, name="solo", **kwargs)
 
 
@@ -145,4 +172,5 @@ def solo_dirl_policy(model: str | Path | None = None, **kwargs) -> SoloPlanner:
     return SoloPlanner.from_file(model, name="solo-dirl", **kwargs)
 
 
-__all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "solo_dirl_policy", "solo_policy"]
+__all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "TrackPredictor", "solo_dirl_policy",
+           "solo_policy"]

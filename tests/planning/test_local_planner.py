@@ -135,3 +135,19 @@ def test_planner_refuses_a_mismatched_model_and_acting_before_reset(tmp_path):
         SoloPlanner.from_file(tmp_path / "missing.pt")
     with pytest.raises(ConfigError, match="channels"):
         SoloPlanner(RewardNet(), FeatureStack(LocalGrid(3, 3, 1.0), []).spec)
+
+
+def test_learned_trajectory_prediction_feeds_the_feature_layer():
+    from solonav.planning.local_planner import TrackPredictor
+
+    planner = solo_policy(learned_prediction=True)
+    assert isinstance(planner.predictor, TrackPredictor)
+    world = World(WorldConfig(robot=RobotConfig(visible=True)))
+    from solonav.sim.scenarios import make_scene
+
+    obs = world.reset(make_scene("circle_crossing", "test", 0))
+    planner.reset(world.episode_info())
+    for _ in range(12):
+        obs = world.step(planner.act(obs)).observation
+    layer = planner.last.features[4]
+    assert np.all(np.isfinite(layer)) and layer.min() < 0  # someone's predicted path crosses the grid
