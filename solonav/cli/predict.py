@@ -309,15 +309,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``predict ...`` on its own (until it is wired into ``solonav``)."""
-    parser = argparse.ArgumentParser(prog="solonav")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except ConfigError as exc:
-        print(f"solonav predict: error: {exc}", file=sys.stderr)
-        return 2
+    """``python -m solonav.cli.predict predict ...`` (as the shipped models' records say): the ``solonav`` command."""
+    from solonav.cli.main import main as solonav_main
+
+    return solonav_main(argv)
 
 
 if __name__ == "__main__":

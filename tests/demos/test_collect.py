@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import numpy as np
 import pytest
 
-from solonav.cli.demos import register
+from solonav.cli.main import main as solonav_main
 from solonav.demos.collect import collect, dataset_info, episode_stats, summarize
 from solonav.demos.recording import DemoDataset, assign_split
 from solonav.sim.scenarios import case_seed
@@ -120,14 +119,7 @@ def test_bad_arguments_name_the_field(tmp_path, kwargs, field):
 
 
 def _cli(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="solonav")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except ConfigError as exc:
-        print(f"error: {exc}")
-        return 2
+    return solonav_main(argv)
 
 
 def test_cli_collect_list_info(tmp_path, capsys):
@@ -145,8 +137,8 @@ def test_cli_collect_list_info(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out)
     assert info["episodes"] == 2 and info["demonstrators"] == {"timid": 2} and info["problems"] == []
     assert _cli(["demos", "collect", "--demonstrator", "timid", "--episodes", "0", "--out", out]) == 2
-    assert "--episodes" in capsys.readouterr().out
+    assert "--episodes" in capsys.readouterr().err
     assert _cli(["demos", "collect", "--demonstrator", "timid", "--episodes", "1", "--out", out,
                  "--param", "shyness=3"]) == 2
-    assert "shyness" in capsys.readouterr().out
+    assert "shyness" in capsys.readouterr().err
     assert _cli(["demos", "info", str(tmp_path / "nothing")]) == 2

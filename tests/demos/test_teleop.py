@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
 import pytest
 from matplotlib.backend_bases import KeyEvent
 
-from solonav.cli.demos import register
+from solonav.cli.main import main as solonav_main
 from solonav.demos.recording import DemoDataset
 from solonav.demos.teleop import (
     KeyboardConfig,
@@ -143,14 +142,7 @@ def test_key_scripts():
 
 
 def _cli(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="solonav")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except ConfigError as exc:
-        print(f"error: {exc}")
-        return 2
+    return solonav_main(argv)
 
 
 def test_cli_teleop_refuses_without_display_and_runs_scripted(tmp_path, monkeypatch, capsys):

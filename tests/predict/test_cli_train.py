@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import numpy as np
 import pytest
 import torch
 
-from solonav.cli.predict import register
+from solonav.cli.main import main as solonav_main
 from solonav.predict.data import load_split
 from solonav.predict.models import ModelConfig
 from solonav.predict.train import TrainConfig, train_model
@@ -17,14 +16,7 @@ from solonav.utils.validation import ConfigError
 
 
 def run(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="solonav")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except ConfigError as exc:
-        print(f"error: {exc}")
-        return 2
+    return solonav_main(argv)
 
 
 def test_train_then_eval_on_a_tiny_fold(tiny_data, tmp_path, capsys):
@@ -51,11 +43,11 @@ def test_train_then_eval_on_a_tiny_fold(tiny_data, tmp_path, capsys):
 def test_train_bad_values_are_clear_errors(tiny_data, tmp_path, capsys):
     assert run(["predict", "train", "--fold", "hotel", "--data", str(tiny_data), "--epochs", "0",
                 "--out", str(tmp_path / "x.pt")]) == 2
-    assert "train.epochs" in capsys.readouterr().out
+    assert "train.epochs" in capsys.readouterr().err
     assert run(["predict", "train", "--fold", "hotel", "--data", str(tmp_path / "nope")]) == 2
-    assert "--data" in capsys.readouterr().out
+    assert "--data" in capsys.readouterr().err
     assert run(["predict", "train", "--fold", "hotel", "--data", str(tiny_data), "--out", str(tmp_path / "x.bin")]) == 2
-    assert "--out must end in .pt" in capsys.readouterr().out
+    assert "--out must end in .pt" in capsys.readouterr().err
 
 
 def test_table_prints_published_rows_beside_ours(capsys):
