@@ -234,6 +234,38 @@ def cmd_features(args: argparse.Namespace) -> int:
     return 0
 
 
+def _point(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y (metres), got {text!r}") from None
+    return x, y
+
+
+def cmd_navigate(args: argparse.Namespace) -> int:
+    """The three-layer stack on a map: goal ordering, Voronoi global paths, the SoLo local planner."""
+    from solonav.planning.maps import example_map_path, load_map
+    from solonav.planning.navigate import navigate, plot_navigation
+    from solonav.policies import policy_factory
+
+    if args.humans < 0:
+        raise ConfigError(f"--humans must be >= 0, got {args.humans}")
+    occupancy_map = load_map(args.map or example_map_path())
+    options = {"model": args.model} if args.model else {}
+    policy = policy_factory(args.policy, **options)()
+    snaps = 1 if len(args.goals) >= 3 else 2
+    try:
+        result = navigate(occupancy_map, args.start, args.goals, policy=policy, humans=args.humans, seed=args.seed,
+                          snapshots_per_leg=snaps)
+    except RuntimeError as exc:  # PlanningError: a goal in an obstacle or unreachable
+        raise ConfigError(str(exc)) from None
+    summary = result.summary()
+    if args.out:
+        summary["picture"] = str(plot_navigation(occupancy_map, result, args.out))
+    print(json.dumps(summary, indent=2))
+    return 0 if result.completed else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     from solonav import __version__
 
@@ -265,6 +297,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="grid faces the goal (holonomic robots) or the robot's heading")
     p.add_argument("--out", default="out/features.png")
     p.set_defaults(func=cmd_features)
+
+    p = sub.add_parser("navigate", help="the full stack on a map: goal ordering, global paths, the SoLo planner")
+    p.add_argument("--map", default=None, help="map_server YAML (default: the shipped office map)")
+    p.add_argument("--start", type=_point, default=(2.0, 7.0), help="X,Y (m)")
+    p.add_argument("--goals", type=_point, nargs="+", default=[(17.5, 5.0), (3.75, 11.35), (10.5, 1.0)],
+                   help="X,Y X,Y ... (m), visited in the order of least travel")
+    p.add_argument("--humans", type=int, default=6, help="social-force pedestrians walking around")
+    p.add_argument("--policy", default="solo", choices=("solo", "solo-dirl"))
+    p.add_argument("--model", default=None, help="reward model (default: the shipped one)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/navigate.png", help="picture (PNG); empty for none")
+    p.set_defaults(func=cmd_navigate)
 
     p = sub.add_parser("demo", help="the default job: SoLo T-DIRL and ORCA on the circle crossing, with pictures")
     p.add_argument("--episodes", type=int, default=500)

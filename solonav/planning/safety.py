@@ -1,7 +1,9 @@
 """The last check on every command: no motion into an imminent collision with a person or an obstacle.
 
 Each candidate command is simulated for ``horizon`` seconds against the people (moving at their tracked
-velocities) and the LiDAR returns (static). A candidate is admissible when its smallest gap stays above ``margin``.
+velocities), and for ``static_horizon`` seconds against the LiDAR returns (static: the robot can always stop
+before them, so only the near future matters, with ``static_margin``). A candidate is admissible when its
+smallest gap stays above ``margin``.
 The planner's command is kept if admissible; otherwise, for a holonomic robot, the admissible candidate closest to
 it (the command turned by up to ``max_turn`` and/or slowed by ``scales``) is taken; if none is admissible, the
 candidate that keeps the largest gap, when it beats standing still (escaping someone who walks at the robot);
@@ -30,6 +32,8 @@ class SafetyConfig:
     max_turn: float = np.pi
     turn_steps: int = 12
     uncertainty: float = 0.0  # m/s: each person's disc grows by this much per second of look-ahead
+    static_horizon: float = 0.5  # static obstacles: the robot can always stop, so look only this far ahead
+    static_margin: float = 0.05
 
     def __post_init__(self) -> None:
         check_positive("safety.horizon", self.horizon)
@@ -105,8 +109,13 @@ def safe_command(command, observation, dt: float, config: SafetyConfig | None = 
         candidates = np.stack([_velocities(ActionVW(command.v * k, command.w), robot.heading, dt)
                                for k in config.scales])
     everything = np.concatenate([candidates, np.zeros((1, 2))])
-    gaps = min_gaps(robot.position, everything, robot.radius, people, people_v, people_radius, points,
+    gaps = min_gaps(robot.position, everything, robot.radius, people, people_v, people_radius, np.zeros((0, 2)),
                     config.horizon, config.samples, config.uncertainty)
+    if len(points):
+        # Static returns count against the people's margin only as much as their own, shorter look-ahead allows.
+        static = min_gaps(robot.position, everything, robot.radius, np.zeros((0, 2)), np.zeros((0, 2)),
+                          people_radius, points, config.static_horizon, max(2, config.samples // 3))
+        gaps = np.minimum(gaps, static - config.static_margin + config.margin)
     still = gaps[-1]
     admissible = gaps[:-1] >= config.margin
     if admissible[0]:
