@@ -24,7 +24,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from solonav.planning.global_planner import VoronoiPlanner, clear_cache  # noqa: E402
+from solonav.planning.global_planner import VoronoiPlanner, clear_cache, grid_graph  # noqa: E402
 from solonav.planning.goal_order import held_karp, heuristic_order  # noqa: E402
 from solonav.planning.maps import example_map_path, load_map  # noqa: E402
 
@@ -33,22 +33,12 @@ RADIUS = 0.3
 
 def grid_reference(m, pairs):
     """Seconds per grid Dijkstra (8-connected cells with clearance >= radius) and the graph's build time."""
-    from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
     t0 = time.perf_counter()
     free = m.distance_field(border_is_obstacle=True) >= RADIUS
-    h, w = free.shape
-    idx = np.arange(h * w).reshape(h, w)
-    rows, cols, vals = [], [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        c0, c1 = max(0, -dc), w - max(0, dc)
-        both = free[:h - dr, c0:c1] & free[dr:, c0 + dc:c1 + dc]
-        rows.append(idx[:h - dr, c0:c1][both])
-        cols.append(idx[dr:, c0 + dc:c1 + dc][both])
-        vals.append(np.full(int(both.sum()), np.hypot(dr, dc) * m.resolution))
-    graph = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                       shape=(h * w, h * w)).tocsr()
+    w = free.shape[1]
+    graph = grid_graph(free, m.resolution)
     build = time.perf_counter() - t0
     times = []
     for a, b in pairs:

@@ -42,6 +42,23 @@ _REFINE_PASSES = 2  # smoothing: passes that move and drop corners
 _REFINE_CANDIDATES = 16  # smoothing: candidate positions of a corner per batch
 
 
+def grid_graph(free: np.ndarray, resolution: float):
+    """The 8-connected graph of the ``free`` cells (sparse CSR, edge weights in metres), cells numbered row-major."""
+    from scipy.sparse import coo_matrix
+
+    h, w = free.shape
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols, vals = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        c0, c1 = max(0, -dc), w - max(0, dc)
+        both = free[:h - dr, c0:c1] & free[dr:, c0 + dc:c1 + dc]
+        rows.append(idx[:h - dr, c0:c1][both])
+        cols.append(idx[dr:, c0 + dc:c1 + dc][both])
+        vals.append(np.full(int(both.sum()), math.hypot(dr, dc) * resolution))
+    return coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(h * w, h * w)).tocsr()
+
+
 class PlanningError(RuntimeError):
     """No path: the start or goal is off the map or in an obstacle, or the goal cannot be reached."""
 
@@ -399,21 +416,7 @@ class VoronoiPlanner:
         return np.vstack([a, centres, b])
 
     def _build_grid_graph(self):
-        from scipy.sparse import coo_matrix
-
-        s = self._space
-        h, w = s.shape
-        free = s.labels > 0
-        idx = np.arange(h * w).reshape(h, w)
-        rows, cols, vals = [], [], []
-        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-            c0, c1 = max(0, -dc), w - max(0, dc)
-            both = free[:h - dr, c0:c1] & free[dr:, c0 + dc:c1 + dc]
-            rows.append(idx[:h - dr, c0:c1][both])
-            cols.append(idx[dr:, c0 + dc:c1 + dc][both])
-            vals.append(np.full(int(both.sum()), math.hypot(dr, dc) * s.resolution))
-        return coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(h * w, h * w)).tocsr()
+        return grid_graph(self._space.labels > 0, self._space.resolution)
 
     # --- smoothing -------------------------------------------------------------------------------------------
     def _shortcuts_ok(self, poly: np.ndarray, clear: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:

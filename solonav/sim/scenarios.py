@@ -125,20 +125,21 @@ def _place(draw: Callable[[], tuple[float, float]], clear: Callable[[float, floa
                         f"(reduce human_num or enlarge the scene)")
 
 
-def _layout(layout: CrowdNavLayout | None, overrides: dict) -> CrowdNavLayout:
-    layout = layout or CrowdNavLayout()
+def apply_options(layout_cls: type, scenario: str, layout, overrides: dict):
+    """``layout`` (or the defaults) with the scenario options ``overrides``, refusing unknown ones by name."""
+    layout = layout or layout_cls()
     if overrides:
-        known = sorted(CrowdNavLayout.__dataclass_fields__)
+        known = sorted(layout_cls.__dataclass_fields__)
         unknown = sorted(set(overrides) - set(known))
         if unknown:
-            raise ConfigError(f"unknown scenario option(s) {unknown}; known: {known}")
+            raise ConfigError(f"unknown scenario option(s) {unknown} for {scenario}; known: {known}")
         layout = dataclasses.replace(layout, **overrides)
     return layout
 
 
 def circle_crossing(seed: int, layout: CrowdNavLayout | None = None, **overrides) -> Scene:
     """CrowdNav's circle crossing: people start on a 4 m circle (with noise) and cross to the opposite point."""
-    layout = _layout(layout, overrides)
+    layout = apply_options(CrowdNavLayout, "circle_crossing", layout, overrides)
     rs = np.random.RandomState(seed)
     radius = layout.circle_radius
     # Agents placed so far: (px, py, gx, gy, radius); the robot first.
@@ -171,7 +172,7 @@ def circle_crossing(seed: int, layout: CrowdNavLayout | None = None, **overrides
 
 def square_crossing(seed: int, layout: CrowdNavLayout | None = None, **overrides) -> Scene:
     """CrowdNav's square crossing: people start on one half of a 10 m square and cross to the other half."""
-    layout = _layout(layout, overrides)
+    layout = apply_options(CrowdNavLayout, "square_crossing", layout, overrides)
     rs = np.random.RandomState(seed)
     width = layout.square_width
     placed = [(0.0, -layout.circle_radius, 0.0, layout.circle_radius, layout.robot_radius)]

@@ -17,7 +17,6 @@ bounded number of tries.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
-from solonav.sim.scenarios import GoalRegion, ScenarioError, Scene, register_scenario
+from solonav.sim.scenarios import GoalRegion, ScenarioError, Scene, apply_options, register_scenario
 from solonav.utils.validation import ConfigError, check_positive
 
 WALL_THICKNESS = 0.2
@@ -41,18 +40,6 @@ def _check_count(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
         raise ConfigError(f"{name} must be a non-negative integer, got {value!r}")
     return int(value)
-
-
-def _layout(layout_cls: type, scenario: str, layout, overrides: dict):
-    """``layout`` (or the defaults) with the scenario options ``overrides``, refusing unknown ones by name."""
-    layout = layout or layout_cls()
-    if overrides:
-        known = sorted(layout_cls.__dataclass_fields__)
-        unknown = sorted(set(overrides) - set(known))
-        if unknown:
-            raise ConfigError(f"unknown scenario option(s) {unknown} for {scenario}; known: {known}")
-        layout = dataclasses.replace(layout, **overrides)
-    return layout
 
 
 @dataclass(frozen=True)
@@ -206,7 +193,7 @@ ROOM_LAYOUTS = 50  # furniture layouts tried before giving up on a passage
 
 def room(seed: int, layout: RoomLayout | None = None, **overrides) -> Scene:
     """A furnished 10 m x 10 m room; options are :class:`RoomLayout` fields."""
-    layout = _layout(RoomLayout, "room", layout, overrides)
+    layout = apply_options(RoomLayout, "room", layout, overrides)
     rng = np.random.default_rng(seed)
     sampler = _Sampler(rng, "room", seed, layout.max_tries)
     half = ROOM_HALF
@@ -293,7 +280,7 @@ GROUP_TRIES = 200  # group placements (each a free centre and goal) tried before
 
 def hall(seed: int, layout: HallLayout | None = None, **overrides) -> Scene:
     """The paper's PedSim-like 30 m x 30 m hall; options are :class:`HallLayout` fields."""
-    layout = _layout(HallLayout, "hall", layout, overrides)
+    layout = apply_options(HallLayout, "hall", layout, overrides)
     rng = np.random.default_rng(seed)
     sampler = _Sampler(rng, "hall", seed, layout.max_tries)
     half = HALL_HALF
