@@ -245,7 +245,7 @@ class CrowdNavEnv(gymnasium.Env):
             return None
         if self.scene is None:
             raise RuntimeError("CrowdNavEnv.render called before reset")
-        from solonav.eval.plots import FrameDrawer, FrameState, figure_to_array, new_figure
+        from solonav.sim.render import FrameDrawer, FrameState, figure_to_array, new_figure
 
         if self._drawer is None:
             width, height = self.render_size
