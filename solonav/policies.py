@@ -17,6 +17,7 @@ POLICIES: dict[str, str] = {
     "straight": "solonav.baselines.straight:StraightToGoal",
     "solo": "solonav.planning.local_planner:solo_policy",
     "solo-dirl": "solonav.planning.local_planner:solo_dirl_policy",
+    "crowdnav-rl": "solonav.baselines.crowdnav_rl:value_network_policy",  # CADRL / LSTM-RL / SARL; needs --model
 }
 
 

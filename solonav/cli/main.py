@@ -59,11 +59,13 @@ def _policy_options(args: argparse.Namespace) -> dict:
             raise ConfigError(f"--safety-space applies to the orca policy only, not {args.policy!r}")
         options["safety_space"] = args.safety_space
     if getattr(args, "model", None) is not None:
-        if not args.policy.startswith("solo"):
-            raise ConfigError(f"--model applies to the solo policies only, not {args.policy!r}")
+        if not (args.policy.startswith("solo") or args.policy == "crowdnav-rl"):
+            raise ConfigError(f"--model applies to the solo and crowdnav-rl policies only, not {args.policy!r}")
         if not Path(args.model).is_file():
             raise ConfigError(f"--model: no such file {args.model!r}")
-        options["model"] = args.model
+        options["weights" if args.policy == "crowdnav-rl" else "model"] = args.model
+    elif getattr(args, "policy", None) == "crowdnav-rl":
+        raise ConfigError("--model is required for crowdnav-rl (a CADRL / LSTM-RL / SARL value network)")
     return options
 
 

@@ -1,0 +1,489 @@
+"""CrowdNav's value-based robot policies (CADRL, LSTM-RL, SARL): joint state, 81 actions, one-step lookahead.
+
+As CrowdNav (Chen et al., "Crowd-Robot Interaction", ICRA 2019) defines them:
+
+- **Joint state** (:func:`rotate`): CrowdNav's full state, robot ``px, py, vx, vy, radius, gx, gy, v_pref, theta``
+  and per human ``px, py, vx, vy, radius``, turned into the robot-centred frame with x toward the goal. Robot
+  features (6): distance to goal ``dg``, ``v_pref``, ``theta`` (heading relative to the goal direction for a
+  unicycle robot, 0 for a holonomic one, as CrowdNav), ``radius``, ``vx``, ``vy`` (rotated). Per-human features
+  (7): relative position ``px1, py1`` and velocity ``vx1, vy1`` (rotated), ``radius1``, centre distance ``da``,
+  combined radius ``radius_sum``. A state is ``(N, 13)``: one row per human, the robot's 6 features repeated.
+- **Actions** (:func:`action_space`): stop plus 5 exponentially spaced speeds ``(exp(i/5) - 1) / (e - 1) * v_pref``
+  (i = 1..5) times 16 headings in ``[0, 2 pi)`` (holonomic) or 16 rotations in ``[-pi/4, pi/4]`` (unicycle),
+  81 in all, in CrowdNav's order (rotation outer, speed inner).
+- **Lookahead** (:class:`ValueNetworkPolicy`): every action is scored as ``reward + gamma^(dt * v_pref) * V(s')``
+  with gamma 0.9, the robot propagated by the action and the humans by constant velocity; the reward is
+  CrowdNav's ``compute_reward`` at the end positions (collision -0.25, goal 1, discomfort
+  ``(d - 0.2) * 0.5 * dt`` within 0.2 m). This is CrowdNav's ``query_env = False`` mode: CrowdNav's default
+  instead queried the simulator as an oracle for the humans' next states. All 81 actions go through the network in
+  one batched forward pass.
+- **Imitation learning** (:func:`collect_il_data`, :func:`fit_value_net`): ORCA-robot episodes (CrowdNav's IL
+  policy, safety space 0.15, the robot invisible to the humans), kept only if they end in success or collision
+  (as CrowdNav's explorer), each state's target the discounted return
+  ``sum_t gamma^((t - i) * dt * v_pref) * r_t``; fitted with MSE by SGD (lr 0.01, momentum 0.9, batch 100).
+  CADRL trains on one-human cases (CrowdNav's ``multiagent_training = False``), LSTM-RL and SARL on the crowd.
+- **RL** (:func:`train_rl`): CrowdNav's trainer: epsilon-greedy exploration (0.5 -> 0.1 over 4000 episodes),
+  replay memory, targets ``r + gamma^(dt * v_pref) * V_target(s')`` from a target network copied every 50
+  episodes.
+
+Weights are saved as a plain ``state_dict`` (:func:`save_value_net`) with a JSON record beside them and loaded with
+``torch.load(weights_only=True)`` (:func:`load_value_net`).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from solonav.baselines.orca import ORCARobot
+from solonav.baselines.value_nets import JOINT_STATE_DIM, make_value_net
+from solonav.sim.robot import ActionVW, ActionXY, Command, RobotConfig
+from solonav.sim.scenarios import make_scene
+from solonav.sim.world import EpisodeInfo, Event, Observation, World, WorldConfig
+
+GAMMA = 0.9
+SPEED_SAMPLES = 5
+ROTATION_SAMPLES = 16
+SUCCESS_REWARD = 1.0
+COLLISION_PENALTY = -0.25
+DISCOMFORT_DIST = 0.2
+DISCOMFORT_PENALTY_FACTOR = 0.5
+# CrowdNav's ``multiagent_training``: CADRL is trained with one human (and valued as the minimum over pairs in a
+# crowd), LSTM-RL and SARL with the full crowd.
+MULTIAGENT_TRAINING = {"cadrl": False, "lstm_rl": True, "sarl": True}
+FAR_HUMAN_DISTANCE = 100.0  # a virtual, still human this far behind the robot stands in for an empty crowd
+
+
+# --- joint state ------------------------------------------------------------------------------------------------
+def rotate(self_state: torch.Tensor, human_states: torch.Tensor, kinematics: str = "holonomic") -> torch.Tensor:
+    """CrowdNav's ``rotate``: full states to robot-centred joint states.
+
+    ``self_state`` ``(B, 9)``: px, py, vx, vy, radius, gx, gy, v_pref, theta. ``human_states`` ``(B, N, 5)``:
+    px, py, vx, vy, radius. Returns ``(B, N, 13)``: dg, v_pref, theta, radius, vx, vy, px1, py1, vx1, vy1,
+    radius1, da, radius_sum.
+    """
+    b, n = human_states.shape[:2]
+    s = self_state.unsqueeze(1).expand(b, n, 9)
+    h = human_states
+    dx, dy = s[..., 5] - s[..., 0], s[..., 6] - s[..., 1]
+    rot = torch.atan2(dy, dx)
+    cos, sin = torch.cos(rot), torch.sin(rot)
+    dg = torch.hypot(dx, dy)
+    vx = s[..., 2] * cos + s[..., 3] * sin
+    vy = s[..., 3] * cos - s[..., 2] * sin
+    theta = s[..., 8] - rot if kinematics == "unicycle" else torch.zeros_like(dg)
+    rx, ry = h[..., 0] - s[..., 0], h[..., 1] - s[..., 1]
+    px1 = rx * cos + ry * sin
+    py1 = ry * cos - rx * sin
+    vx1 = h[..., 2] * cos + h[..., 3] * sin
+    vy1 = h[..., 3] * cos - h[..., 2] * sin
+    da = torch.hypot(rx, ry)
+    return torch.stack([dg, s[..., 7], theta, s[..., 4], vx, vy, px1, py1, vx1, vy1, h[..., 4], da,
+                        s[..., 4] + h[..., 4]], dim=-1)
+
+
+def full_states(observation: Observation) -> tuple[np.ndarray, np.ndarray]:
+    """CrowdNav's full state of the robot ``(9,)`` and observable states of the humans ``(N, 5)``."""
+    r, hs = observation.robot, observation.humans
+    self_state = np.array([r.position[0], r.position[1], r.velocity[0], r.velocity[1], r.radius, r.goal[0],
+                           r.goal[1], r.v_pref, r.heading], dtype=float)
+    humans = np.concatenate([hs.positions.reshape(-1, 2), hs.velocities.reshape(-1, 2),
+                             np.asarray(hs.radii, dtype=float).reshape(-1, 1)], axis=1)
+    if len(humans) == 0:
+        humans = _virtual_human(self_state)
+    return self_state, humans
+
+
+def _virtual_human(self_state: np.ndarray) -> np.ndarray:
+    """One still human far behind the robot (networks need N >= 1; CrowdNav always had humans)."""
+    direction = self_state[5:7] - self_state[0:2]
+    norm = float(np.hypot(*direction))
+    unit = direction / norm if norm > 1e-9 else np.array([1.0, 0.0])
+    pos = self_state[0:2] - FAR_HUMAN_DISTANCE * unit
+    return np.array([[pos[0], pos[1], 0.0, 0.0, 0.3]])
+
+
+def joint_state(observation: Observation) -> torch.Tensor:
+    """The observation's rotated joint state, ``(N, 13)`` float32."""
+    self_state, humans = full_states(observation)
+    s = torch.as_tensor(self_state, dtype=torch.float64).unsqueeze(0)
+    h = torch.as_tensor(humans, dtype=torch.float64).unsqueeze(0)
+    return rotate(s, h, observation.robot.kinematics)[0].float()
+
+
+# --- actions ----------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ActionSpace:
+    """The 81 actions: ``speeds`` and ``rotations`` (heading in world frame, or heading change) per action."""
+
+    kinematics: str
+    speeds: np.ndarray  # (A,)
+    rotations: np.ndarray  # (A,)
+
+    def __len__(self) -> int:
+        return len(self.speeds)
+
+    def command(self, index: int, dt: float) -> Command:
+        """The simulator command of action ``index`` (a unicycle turns by ``rotation`` over one step)."""
+        v, r = float(self.speeds[index]), float(self.rotations[index])
+        if self.kinematics == "holonomic":
+            return ActionXY(v * math.cos(r), v * math.sin(r))
+        return ActionVW(v, r / dt)
+
+
+def action_space(v_pref: float, kinematics: str = "holonomic", speed_samples: int = SPEED_SAMPLES,
+                 rotation_samples: int = ROTATION_SAMPLES) -> ActionSpace:
+    """CrowdNav's ``build_action_space``: stop, then (rotation, speed) pairs, rotation outer."""
+    speeds = [(math.exp((i + 1) / speed_samples) - 1) / (math.e - 1) * v_pref for i in range(speed_samples)]
+    if kinematics == "holonomic":
+        rotations = np.linspace(0, 2 * np.pi, rotation_samples, endpoint=False)
+    elif kinematics == "unicycle":
+        rotations = np.linspace(-np.pi / 4, np.pi / 4, rotation_samples)
+    else:
+        raise ValueError(f"kinematics must be holonomic or unicycle, got {kinematics!r}")
+    rot = np.repeat(rotations, speed_samples)
+    spd = np.tile(np.array(speeds), rotation_samples)
+    return ActionSpace(kinematics, np.concatenate([[0.0], spd]), np.concatenate([[0.0], rot]))
+
+
+# --- reward -----------------------------------------------------------------------------------------------------
+def lookahead_reward(robot_pos: torch.Tensor, goal: torch.Tensor, robot_radius: float, human_pos: torch.Tensor,
+                     human_radii: torch.Tensor, dt: float) -> torch.Tensor:
+    """CrowdNav's ``compute_reward`` at the end positions, for ``A`` candidate robot positions ``(A, 2)``."""
+    gaps = torch.cdist(robot_pos, human_pos) - robot_radius - human_radii.unsqueeze(0)  # (A, N)
+    dmin = gaps.min(dim=1).values
+    reaching = torch.linalg.norm(robot_pos - goal, dim=1) < robot_radius
+    reward = torch.where(dmin < DISCOMFORT_DIST, (dmin - DISCOMFORT_DIST) * DISCOMFORT_PENALTY_FACTOR * dt,
+                         torch.zeros_like(dmin))
+    reward = torch.where(reaching, torch.full_like(dmin, SUCCESS_REWARD), reward)
+    return torch.where((gaps < 0).any(dim=1), torch.full_like(dmin, COLLISION_PENALTY), reward)
+
+
+def step_reward(event: Event, min_gap: float, dt: float) -> float:
+    """CrowdNav's environment reward for one simulator step (timeout 0)."""
+    if event is Event.COLLISION:
+        return COLLISION_PENALTY
+    if event is Event.SUCCESS:
+        return SUCCESS_REWARD
+    if event is Event.DISCOMFORT:
+        return (min_gap - DISCOMFORT_DIST) * DISCOMFORT_PENALTY_FACTOR * dt
+    return 0.0
+
+
+# --- the policy -------------------------------------------------------------------------------------------------
+class ValueNetworkPolicy:
+    """A CrowdNav value-network policy: one-step lookahead over the 81 actions, humans at constant velocity.
+
+    ``epsilon`` > 0 explores (a uniformly random action with that probability), as CrowdNav's training phase.
+    After each ``act``, ``last_state`` holds the observation's joint state and ``last_values`` the 81 scores.
+    """
+
+    def __init__(self, net: nn.Module, kind: str | None = None, gamma: float = GAMMA, epsilon: float = 0.0,
+                 seed: int = 0) -> None:
+        self.net = net
+        self.kind = kind or getattr(net, "kind", "value")
+        self.name = self.kind
+        self.gamma = gamma
+        self.epsilon = epsilon
+        self.rng = np.random.default_rng(seed)
+        self.info: EpisodeInfo | None = None
+        self.actions: ActionSpace | None = None
+        self.last_state: torch.Tensor | None = None
+        self.last_values: torch.Tensor | None = None
+        self.last_action: int | None = None
+
+    def reset(self, info: EpisodeInfo) -> None:
+        self.info = info
+        self.actions = action_space(info.robot.v_pref, info.robot.kinematics)
+
+    def act(self, observation: Observation) -> Command:
+        if self.info is None or self.actions is None:
+            raise RuntimeError(f"{type(self).__name__}.act called before reset")
+        dt = self.info.time_step
+        robot = observation.robot
+        self.last_state = joint_state(observation)
+        if float(np.linalg.norm(robot.position - robot.goal)) < robot.radius:  # CrowdNav: stop at the goal
+            self.last_action = 0
+            return self.actions.command(0, dt)
+        if self.epsilon > 0 and self.rng.random() < self.epsilon:
+            self.last_action = int(self.rng.integers(len(self.actions)))
+            return self.actions.command(self.last_action, dt)
+        values = self.action_values(observation)
+        self.last_values = values
+        self.last_action = int(torch.argmax(values))
+        return self.actions.command(self.last_action, dt)
+
+    @torch.no_grad()
+    def action_values(self, observation: Observation) -> torch.Tensor:
+        """``reward + gamma^(dt * v_pref) * V(s')`` for all actions, ``(A,)``, in one forward pass."""
+        assert self.info is not None and self.actions is not None
+        dt = self.info.time_step
+        self_state, humans = full_states(observation)
+        s = torch.as_tensor(self_state, dtype=torch.float64)
+        h = torch.as_tensor(humans, dtype=torch.float64)
+        speeds = torch.as_tensor(self.actions.speeds, dtype=torch.float64)
+        rotations = torch.as_tensor(self.actions.rotations, dtype=torch.float64)
+        kinematics = observation.robot.kinematics
+        if kinematics == "holonomic":
+            theta = torch.full_like(speeds, float(s[8]))
+            heading = rotations
+        else:
+            theta = s[8] + rotations
+            heading = theta
+        vel = torch.stack([speeds * torch.cos(heading), speeds * torch.sin(heading)], dim=1)  # (A, 2)
+        pos = s[0:2].unsqueeze(0) + vel * dt
+        n_actions = len(speeds)
+        next_self = torch.cat([pos, vel, s[4:8].expand(n_actions, 4), theta.unsqueeze(1)], dim=1)
+        next_humans = torch.cat([h[:, 0:2] + h[:, 2:4] * dt, h[:, 2:5]], dim=1)  # constant velocity
+        reward = lookahead_reward(pos, s[5:7].unsqueeze(0), float(s[4]), next_humans[:, 0:2], next_humans[:, 4], dt)
+        states = rotate(next_self, next_humans.unsqueeze(0).expand(n_actions, -1, -1), kinematics).float()
+        next_values = self.net(states).squeeze(1).double()
+        return reward + self.gamma ** (dt * float(s[7])) * next_values
+
+
+# --- imitation learning -----------------------------------------------------------------------------------------
+@dataclass
+class Transitions:
+    """Joint states ``(M, N, 13)`` with value targets ``(M,)``, plus episode outcomes."""
+
+    states: torch.Tensor
+    values: torch.Tensor
+    outcomes: dict[str, int] = field(default_factory=dict)
+    steps: int = 0
+
+
+def discounted_values(rewards: Sequence[float], dt: float, v_pref: float, gamma: float = GAMMA) -> np.ndarray:
+    """CrowdNav's IL targets: value of state i = sum over t >= i of ``gamma^((t - i) * dt * v_pref) * r_t``."""
+    values = np.zeros(len(rewards))
+    running = 0.0
+    discount = gamma ** (dt * v_pref)
+    for i in range(len(rewards) - 1, -1, -1):
+        running = rewards[i] + discount * running
+        values[i] = running
+    return values
+
+
+def il_world_config() -> WorldConfig:
+    """CrowdNav's IL setting: holonomic robot invisible to the humans (env.config defaults)."""
+    return WorldConfig(robot=RobotConfig(visible=False))
+
+
+def collect_il_data(n_episodes: int, scenario: str = "circle_crossing", split: str = "train", start: int = 0,
+                    config: WorldConfig | None = None, safety_space: float = 0.15, gamma: float = GAMMA,
+                    scenario_options: dict | None = None) -> Transitions:
+    """Run the ORCA robot on ``n_episodes`` cases and return CrowdNav's IL transitions (success/collision only)."""
+    world = World(config or il_world_config())
+    policy = ORCARobot(safety_space=safety_space)
+    states: list[torch.Tensor] = []
+    values: list[np.ndarray] = []
+    outcomes: dict[str, int] = {}
+    steps = 0
+    for index in range(start, start + n_episodes):
+        observation = world.reset(make_scene(scenario, split, index, **(scenario_options or {})))
+        policy.reset(world.episode_info())
+        episode_states, rewards = [], []
+        done, event = False, Event.NOTHING
+        while not done:
+            episode_states.append(joint_state(observation))
+            result = world.step(policy.act(observation))
+            event = result.event
+            rewards.append(step_reward(event, result.min_gap, world.time_step))
+            observation, done = result.observation, result.done
+        outcomes[event.value] = outcomes.get(event.value, 0) + 1
+        steps += len(rewards)
+        if event in (Event.SUCCESS, Event.COLLISION):
+            states.extend(episode_states)
+            values.append(discounted_values(rewards, world.time_step, world.robot_config.v_pref, gamma))
+    if not states:
+        return Transitions(torch.zeros(0, 1, JOINT_STATE_DIM), torch.zeros(0), outcomes, steps)
+    if len({tuple(state.shape) for state in states}) > 1:
+        raise ValueError("IL episodes must all have the same number of humans (states are stacked)")
+    return Transitions(torch.stack(states), torch.as_tensor(np.concatenate(values), dtype=torch.float32),
+                       outcomes, steps)
+
+
+def fit_value_net(net: nn.Module, states: torch.Tensor, values: torch.Tensor, epochs: int = 50,
+                  lr: float = 0.01, batch_size: int = 100, seed: int = 0) -> list[float]:
+    """Fit ``net`` to ``values`` with MSE by SGD with momentum 0.9 (CrowdNav's trainer); per-epoch mean losses."""
+    generator = torch.Generator().manual_seed(seed)
+    optimizer = torch.optim.SGD(net.parameters(), lr=lr, momentum=0.9)
+    criterion = nn.MSELoss()
+    losses = []
+    net.train()
+    for _ in range(epochs):
+        order = torch.randperm(len(states), generator=generator)
+        total, count = 0.0, 0
+        for start in range(0, len(states), batch_size):
+            idx = order[start:start + batch_size]
+            optimizer.zero_grad()
+            loss = criterion(net(states[idx]).squeeze(1), values[idx])
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(idx)
+            count += len(idx)
+        losses.append(total / max(count, 1))
+    net.eval()
+    return losses
+
+
+# --- reinforcement learning -------------------------------------------------------------------------------------
+def train_rl(net: nn.Module, episodes: int, scenario: str = "circle_crossing", config: WorldConfig | None = None,
+             start: int = 0, lr: float = 0.001, train_batches: int = 100, batch_size: int = 100,
+             capacity: int = 100_000, target_update_interval: int = 50, epsilon_start: float = 0.5,
+             epsilon_end: float = 0.1, epsilon_decay: float = 4000, gamma: float = GAMMA,
+             memory: deque | None = None, seed: int = 0, scenario_options: dict | None = None) -> dict:
+    """CrowdNav's RL phase on our simulator: epsilon-greedy episodes into replay, target-network TD updates.
+
+    ``memory`` may be pre-filled with IL ``(state, value)`` pairs, as CrowdNav keeps them. Each episode is one
+    sample episode on train case ``start + episode`` (stored only if it ends in success or collision, CrowdNav's
+    rule), then ``train_batches`` SGD (momentum 0.9) steps on the replay memory. Returns a record of the run. For CADRL
+    pass ``scenario_options=training_scenario_options("cadrl")`` (one human), as CrowdNav.
+    """
+    world = World(config or il_world_config())
+    target = copy.deepcopy(net).eval()
+    policy = ValueNetworkPolicy(net, seed=seed)
+    optimizer = torch.optim.SGD(net.parameters(), lr=lr, momentum=0.9)
+    criterion = nn.MSELoss()
+    memory = memory if memory is not None else deque(maxlen=capacity)
+    generator = torch.Generator().manual_seed(seed)
+    outcomes: dict[str, int] = {}
+    losses: list[float] = []
+    t0 = time.perf_counter()
+    for episode in range(episodes):
+        policy.epsilon = (epsilon_end if episode >= epsilon_decay
+                          else epsilon_start + (epsilon_end - epsilon_start) / epsilon_decay * episode)
+        net.eval()
+        observation = world.reset(make_scene(scenario, "train", start + episode, **(scenario_options or {})))
+        policy.reset(world.episode_info())
+        states, rewards = [], []
+        done, event = False, Event.NOTHING
+        while not done:
+            command = policy.act(observation)
+            states.append(policy.last_state)
+            result = world.step(command)
+            event = result.event
+            rewards.append(step_reward(event, result.min_gap, world.time_step))
+            observation, done = result.observation, result.done
+        outcomes[event.value] = outcomes.get(event.value, 0) + 1
+        if event in (Event.SUCCESS, Event.COLLISION):
+            states.append(joint_state(observation))
+            discount = gamma ** (world.time_step * world.robot_config.v_pref)
+            with torch.no_grad():
+                next_values = target(torch.stack(states[1:])).squeeze(1)
+            for i, reward in enumerate(rewards):
+                value = reward if i == len(rewards) - 1 else reward + discount * float(next_values[i])
+                memory.append((states[i], torch.tensor(value, dtype=torch.float32)))
+        if len(memory) >= batch_size:
+            net.train()
+            total = 0.0
+            for _ in range(train_batches):
+                idx = torch.randint(len(memory), (batch_size,), generator=generator).tolist()
+                batch_states = torch.stack([memory[i][0] for i in idx])
+                batch_values = torch.stack([memory[i][1] for i in idx])
+                optimizer.zero_grad()
+                loss = criterion(net(batch_states).squeeze(1), batch_values)
+                loss.backward()
+                optimizer.step()
+                total += loss.item()
+            losses.append(total / train_batches)
+            net.eval()
+        if (episode + 1) % target_update_interval == 0:
+            target.load_state_dict(net.state_dict())
+    return {"episodes": episodes, "outcomes": outcomes, "losses": losses, "seconds": time.perf_counter() - t0,
+            "memory": len(memory)}
+
+
+# --- saving -----------------------------------------------------------------------------------------------------
+def save_value_net(net: nn.Module, path: str | Path, record: dict | None = None) -> Path:
+    """Save ``net``'s plain ``state_dict`` to ``path`` and a JSON record (kind, training details) beside it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(net.state_dict(), path)
+    meta = {"kind": getattr(net, "kind", None), **(record or {})}
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    return path
+
+
+def load_value_net(path: str | Path, kind: str | None = None) -> nn.Module:
+    """Load a network saved by :func:`save_value_net` (``weights_only=True``); ``kind`` from its record by default."""
+    path = Path(path)
+    if kind is None:
+        kind = json.loads(path.with_suffix(".json").read_text())["kind"]
+    net = make_value_net(kind)
+    net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+    return net.eval()
+
+
+def training_scenario_options(kind: str) -> dict:
+    """Scenario options for training ``kind``: one human for CADRL (CrowdNav's single-agent training)."""
+    if kind not in MULTIAGENT_TRAINING:
+        raise ValueError(f"value network kind must be one of {sorted(MULTIAGENT_TRAINING)}, got {kind!r}")
+    return {} if MULTIAGENT_TRAINING[kind] else {"human_num": 1}
+
+
+def value_network_policy(weights: str | Path, epsilon: float = 0.0, seed: int = 0) -> ValueNetworkPolicy:
+    """A :class:`ValueNetworkPolicy` on the network saved at ``weights`` (for ``solonav.policies`` factories)."""
+    net = load_value_net(weights)
+    return ValueNetworkPolicy(net, getattr(net, "kind", None), epsilon=epsilon, seed=seed)
+
+
+def train_il(kind: str, out: str | Path | None = None, n_episodes: int = 300, epochs: int = 50,
+             lr: float = 0.01, seed: int = 0) -> tuple[nn.Module, dict]:
+    """Imitation-learn a ``kind`` network from ``n_episodes`` ORCA train cases; save it to ``out`` if given.
+
+    CADRL's cases have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five.
+    """
+    torch.manual_seed(seed)
+    net = make_value_net(kind)
+    options = training_scenario_options(kind)
+    t0 = time.perf_counter()
+    data = collect_il_data(n_episodes, scenario_options=options)
+    collect_seconds = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    losses = fit_value_net(net, data.states, data.values, epochs=epochs, lr=lr, seed=seed)
+    record = {
+        "phase": "imitation learning", "demonstrator": "orca (safety_space 0.15, robot invisible)",
+        "scenario": "circle_crossing", "scenario_options": options, "split": "train", "cases": [0, n_episodes],
+        "epochs": epochs, "lr": lr,
+        "seed": seed, "transitions": len(data.states), "outcomes": data.outcomes,
+        "collect_seconds": round(collect_seconds, 2), "fit_seconds": round(time.perf_counter() - t1, 2),
+        "first_loss": losses[0] if losses else None, "final_loss": losses[-1] if losses else None,
+        "losses": [round(loss, 6) for loss in losses],
+        "torch_threads": torch.get_num_threads(),
+        "command": f"python -m solonav.baselines.crowdnav_rl {kind} --episodes {n_episodes} --epochs {epochs}",
+    }
+    if out is not None:
+        save_value_net(net, out, record)
+    return net, record
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Imitation-learn a CrowdNav value network from ORCA episodes.")
+    parser.add_argument("kind", choices=["cadrl", "lstm_rl", "sarl"])
+    parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--epochs", type=int, default=50)
+    parser.add_argument("--lr", type=float, default=0.01)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    _, record = train_il(args.kind, args.out, args.episodes, args.epochs, args.lr, args.seed)
+    print(json.dumps(record, indent=2, sort_keys=True))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,275 @@
+"""CrowdNav value-network baselines: joint state, action space, networks, lookahead, IL, RL smoke, save/load."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import deque
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from solonav.baselines.crowdnav_rl import (
+    COLLISION_PENALTY,
+    ValueNetworkPolicy,
+    action_space,
+    collect_il_data,
+    discounted_values,
+    fit_value_net,
+    joint_state,
+    load_value_net,
+    lookahead_reward,
+    main,
+    rotate,
+    save_value_net,
+    step_reward,
+    train_rl,
+    training_scenario_options,
+    value_network_policy,
+)
+from solonav.baselines.value_nets import CADRLNet, LSTMRLNet, SARLNet, make_value_net
+from solonav.sim.policy import RobotPolicy
+from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
+from solonav.sim.world import EpisodeInfo, Event, HumanStates, RobotState
+
+torch.set_num_threads(1)
+E = math.e
+
+
+def observation(position, velocity, heading, goal, humans=(), kinematics="holonomic", radius=0.3, v_pref=1.0):
+    """A minimal observation: ``humans`` as (px, py, vx, vy, radius) rows."""
+    h = np.array(humans, dtype=float).reshape(-1, 5)
+    robot = RobotState(np.array(position, float), np.array(velocity, float), float(heading), np.array(goal, float),
+                       radius, v_pref, kinematics)
+    return SimpleNamespace(robot=robot, humans=HumanStates(np.arange(len(h)), h[:, :2], h[:, 2:4], h[:, 4]))
+
+
+def info(kinematics="holonomic", v_pref=1.0):
+    return EpisodeInfo(0.25, RobotConfig(v_pref=v_pref, kinematics=kinematics))
+
+
+# --- joint state ------------------------------------------------------------------------------------------------
+def test_rotate_hand_worked_state():
+    # Robot at (1, 1) heading 0 moving +x at 0.5, goal (1, 5): the goal is along world +y, so the rotated frame's
+    # x is world +y and its y is world -x. A human at (2, 3) moving (0, -1), radius 0.3.
+    self_state = torch.tensor([[1.0, 1.0, 0.5, 0.0, 0.3, 1.0, 5.0, 1.0, 0.0]], dtype=torch.float64)
+    humans = torch.tensor([[[2.0, 3.0, 0.0, -1.0, 0.3]]], dtype=torch.float64)
+    holo = rotate(self_state, humans, "holonomic")[0, 0].numpy()
+    expected = [4.0, 1.0, 0.0, 0.3, 0.0, -0.5, 2.0, -1.0, -1.0, 0.0, 0.3, math.sqrt(5), 0.6]
+    np.testing.assert_allclose(holo, expected, atol=1e-12)
+    uni = rotate(self_state, humans, "unicycle")[0, 0].numpy()
+    np.testing.assert_allclose(uni, [*expected[:2], -math.pi / 2, *expected[3:]], atol=1e-12)
+
+
+def test_joint_state_from_observation_repeats_robot_features():
+    obs = observation((0, -4), (0, 1), math.pi / 2, (0, 4), [(1, 0, -1, 0, 0.3), (-2, -4, 0, 0, 0.4)])
+    s = joint_state(obs)
+    assert s.shape == (2, 13) and s.dtype == torch.float32
+    np.testing.assert_allclose(s[:, :6].numpy(), [[8, 1, 0, 0.3, 1, 0]] * 2, atol=1e-6)
+    # Goal along +y, so rotation is identity-by-90: a human at world offset (1, 4) is at (4, -1) in the frame.
+    np.testing.assert_allclose(s[0, 6:].numpy(), [4, -1, 0, 1, 0.3, math.sqrt(17), 0.6], atol=1e-6)
+    np.testing.assert_allclose(s[1, 6:].numpy(), [0, 2, 0, 0, 0.4, 2, 0.7], atol=1e-6)
+
+
+def test_empty_crowd_gets_a_far_virtual_human():
+    s = joint_state(observation((0, 0), (0, 0), 0, (3, 0)))
+    assert s.shape == (1, 13)
+    assert s[0, 6] < -50 and s[0, 11] > 50  # far behind the robot
+
+
+# --- actions ----------------------------------------------------------------------------------------------------
+def test_holonomic_action_space():
+    space = action_space(2.0, "holonomic")
+    assert len(space) == 81
+    assert space.speeds[0] == 0 and space.rotations[0] == 0
+    speeds = [(math.exp(i / 5) - 1) / (E - 1) * 2.0 for i in range(1, 6)]
+    np.testing.assert_allclose(np.unique(space.speeds[1:]), speeds)
+    np.testing.assert_allclose(np.unique(space.rotations[1:]), np.arange(16) * 2 * np.pi / 16)
+    # CrowdNav's order: rotation outer, speed inner.
+    np.testing.assert_allclose(space.speeds[1:6], speeds)
+    assert np.all(space.rotations[1:6] == 0) and np.all(space.rotations[6:11] == space.rotations[6])
+    assert space.speeds.max() == pytest.approx(2.0)
+    cmd = space.command(5 * 4 + 5, 0.25)  # heading pi/2, full speed
+    assert isinstance(cmd, ActionXY)
+    assert cmd.vx == pytest.approx(0, abs=1e-12) and cmd.vy == pytest.approx(2.0)
+
+
+def test_unicycle_action_space():
+    space = action_space(1.0, "unicycle")
+    assert len(space) == 81
+    rotations = np.unique(space.rotations[1:])
+    assert len(rotations) == 16 and rotations[0] == pytest.approx(-np.pi / 4) and rotations[-1] == pytest.approx(
+        np.pi / 4)
+    cmd = space.command(80, 0.25)
+    assert isinstance(cmd, ActionVW)
+    assert cmd.v == pytest.approx(1.0) and cmd.w == pytest.approx(np.pi / 4 / 0.25)
+    assert space.command(0, 0.25) == ActionVW(0.0, 0.0)
+
+
+# --- networks ---------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("kind", ["cadrl", "lstm_rl", "sarl"])
+def test_network_shapes_and_permutation_invariance(kind):
+    torch.manual_seed(0)
+    net = make_value_net(kind).eval()
+    states = torch.randn(7, 5, 13)
+    states[:, :, :6] = states[:, :1, :6]  # the robot's features are the same in every row
+    out = net(states)
+    assert out.shape == (7, 1)
+    perm = torch.tensor([3, 0, 4, 1, 2])
+    torch.testing.assert_close(net(states[:, perm]), out, atol=1e-5, rtol=1e-5)
+    assert net(torch.randn(2, 1, 13)).shape == (2, 1)
+    with pytest.raises(ValueError):
+        net(torch.randn(2, 5, 12))
+
+
+def test_network_layer_sizes_are_crowdnavs():
+    def linear_sizes(module):
+        return [(m.in_features, m.out_features) for m in module.modules() if isinstance(m, nn.Linear)]
+
+    assert linear_sizes(CADRLNet()) == [(13, 150), (150, 100), (100, 100), (100, 1)]
+    lstm = LSTMRLNet()
+    assert lstm.lstm.hidden_size == 50 and lstm.lstm.input_size == 13
+    assert linear_sizes(lstm.mlp) == [(56, 150), (150, 100), (100, 100), (100, 1)]
+    sarl = SARLNet()
+    assert linear_sizes(sarl.mlp1) == [(13, 150), (150, 100)] and isinstance(sarl.mlp1[-1], nn.ReLU)
+    assert linear_sizes(sarl.mlp2) == [(100, 100), (100, 50)]
+    assert linear_sizes(sarl.attention) == [(200, 100), (100, 100), (100, 1)]
+    assert linear_sizes(sarl.mlp3) == [(56, 150), (150, 100), (100, 100), (100, 1)]
+
+
+def test_cadrl_is_min_over_humans():
+    net = CADRLNet().eval()
+    states = torch.randn(4, 3, 13)
+    pairs = torch.stack([net.mlp(states[:, i]).squeeze(1) for i in range(3)], dim=1)
+    torch.testing.assert_close(net(states).squeeze(1), pairs.min(dim=1).values)
+
+
+# --- lookahead --------------------------------------------------------------------------------------------------
+class GoalDistanceValue(nn.Module):
+    """A hand-set value function: minus the distance to the goal."""
+
+    kind = "hand"
+
+    def forward(self, state):
+        return -state[:, 0, 0:1]
+
+
+def test_lookahead_drives_full_speed_at_the_goal_holonomic():
+    policy = ValueNetworkPolicy(GoalDistanceValue())
+    policy.reset(info())
+    cmd = policy.act(observation((0, -4), (0, 0), math.pi / 2, (0, 4)))
+    assert cmd.vx == pytest.approx(0, abs=1e-9) and cmd.vy == pytest.approx(1.0)
+    assert policy.last_values.shape == (81,)
+
+
+def test_lookahead_unicycle_full_speed_smallest_turn():
+    policy = ValueNetworkPolicy(GoalDistanceValue())
+    policy.reset(info("unicycle"))
+    cmd = policy.act(observation((0, -4), (0, 0), math.pi / 2, (0, 4), kinematics="unicycle"))
+    assert cmd.v == pytest.approx(1.0) and abs(cmd.w * 0.25) == pytest.approx(np.pi / 60)
+
+
+def test_lookahead_avoids_a_collision_ahead():
+    policy = ValueNetworkPolicy(GoalDistanceValue())
+    policy.reset(info())
+    obs = observation((0, 0), (0, 0), math.pi / 2, (0, 4), [(0, 0.75, 0, 0, 0.3)])
+    values = policy.action_values(obs)
+    straight_full = 5 * 4 + 5
+    assert values[straight_full] < COLLISION_PENALTY + 1e-9  # would end inside the human
+    cmd = policy.act(obs)
+    end = np.array([cmd.vx, cmd.vy]) * 0.25
+    assert np.linalg.norm(end - [0, 0.75]) > 0.6
+
+
+def test_lookahead_matches_a_per_action_reference():
+    torch.manual_seed(1)
+    net = SARLNet().eval()
+    humans = [(1.0, 0.5, -0.5, 0.2, 0.3), (-1.5, 2.0, 0.3, -0.4, 0.3), (0.2, 0.45, 0, 0, 0.3)]
+    obs = observation((0.1, -0.2), (0.3, 0.4), 0.9, (0.5, 4), humans)
+    policy = ValueNetworkPolicy(net)
+    policy.reset(info())
+    batched = policy.action_values(obs)
+    space = policy.actions
+    h = torch.tensor(humans, dtype=torch.float64)
+    nh = torch.cat([h[:, :2] + 0.25 * h[:, 2:4], h[:, 2:]], dim=1)
+    for a in (0, 7, 33, 80):
+        v, r = space.speeds[a], space.rotations[a]
+        vel = torch.tensor([v * math.cos(r), v * math.sin(r)], dtype=torch.float64)
+        pos = torch.tensor([0.1, -0.2], dtype=torch.float64) + 0.25 * vel
+        s = torch.tensor([[pos[0], pos[1], vel[0], vel[1], 0.3, 0.5, 4.0, 1.0, 0.9]], dtype=torch.float64)
+        reward = lookahead_reward(pos.unsqueeze(0), torch.tensor([[0.5, 4.0]], dtype=torch.float64), 0.3, nh[:, :2],
+                                  nh[:, 4], 0.25)
+        with torch.no_grad():
+            value = reward + 0.9 ** 0.25 * net(rotate(s, nh.unsqueeze(0)).float()).double().squeeze(1)
+        assert float(batched[a]) == pytest.approx(float(value), abs=1e-5)
+
+
+def test_lookahead_reward_is_crowdnavs():
+    goal = torch.tensor([[0.0, 4.0]])
+    humans, radii = torch.tensor([[0.0, 0.0]]), torch.tensor([0.3])
+    pos = torch.tensor([[0.0, 0.5], [0.0, 0.7], [0.0, 3.9], [0.0, 2.0]])
+    reward = lookahead_reward(pos, goal, 0.3, humans, radii, 0.25)
+    torch.testing.assert_close(reward, torch.tensor([-0.25, (0.1 - 0.2) * 0.5 * 0.25, 1.0, 0.0]))
+    assert step_reward(Event.DISCOMFORT, 0.1, 0.25) == pytest.approx(-0.0125)
+    assert step_reward(Event.TIMEOUT, 1.0, 0.25) == 0.0
+
+
+# --- learning ---------------------------------------------------------------------------------------------------
+def test_discounted_values_hand_worked():
+    values = discounted_values([0.0, -0.1, 1.0], dt=0.25, v_pref=1.0)
+    g = 0.9 ** 0.25
+    np.testing.assert_allclose(values, [-0.1 * g + g * g, -0.1 + g, 1.0])
+
+
+def test_il_data_and_loss_decreases():
+    data = collect_il_data(3)
+    assert data.states.shape[1:] == (5, 13) and len(data.states) == len(data.values) > 0
+    assert sum(data.outcomes.values()) == 3
+    assert float(data.values.max()) <= 1.0
+    net = make_value_net("sarl")
+    torch.manual_seed(0)
+    losses = fit_value_net(net, data.states, data.values, epochs=6)
+    assert losses[-1] < losses[0]
+
+
+def test_rl_smoke(tmp_path):
+    torch.manual_seed(0)
+    net = make_value_net("cadrl")
+    data = collect_il_data(2)
+    fit_value_net(net, data.states, data.values, epochs=1)
+    memory = deque(zip(data.states, data.values, strict=True), maxlen=10_000)  # CrowdNav keeps the IL memory
+    before = len(memory)
+    record = train_rl(net, episodes=3, train_batches=2, batch_size=10, target_update_interval=1, memory=memory)
+    assert record["episodes"] == 3 and sum(record["outcomes"].values()) == 3
+    assert len(record["losses"]) == 3 and all(np.isfinite(record["losses"]))
+    assert record["memory"] == len(memory) >= before
+
+
+def test_save_load_round_trip(tmp_path):
+    torch.manual_seed(0)
+    states = torch.randn(3, 4, 13)
+    for kind in ("cadrl", "lstm_rl", "sarl"):
+        net = make_value_net(kind).eval()
+        path = save_value_net(net, tmp_path / f"{kind}.pt", {"note": "test"})
+        assert json.loads(path.with_suffix(".json").read_text()) == {"kind": kind, "note": "test"}
+        loaded = load_value_net(path)
+        assert type(loaded) is type(net)
+        torch.testing.assert_close(loaded(states), net(states))
+        assert isinstance(torch.load(path, weights_only=True), dict)
+
+
+def test_train_command_and_policy_from_weights(tmp_path, capsys):
+    out = tmp_path / "sarl.pt"
+    assert main(["sarl", "--episodes", "2", "--epochs", "2", "--out", str(out)]) == 0
+    record = json.loads(out.with_suffix(".json").read_text())
+    assert record["kind"] == "sarl" and record["cases"] == [0, 2] and len(record["outcomes"]) >= 1
+    assert "final_loss" in json.loads(capsys.readouterr().out)
+    assert training_scenario_options("sarl") == {} and training_scenario_options("cadrl") == {"human_num": 1}
+    policy = value_network_policy(out)
+    assert isinstance(policy, RobotPolicy) and policy.name == "sarl"
+    policy.reset(info())
+    cmd = policy.act(observation((0, -4), (0, 0), math.pi / 2, (0, 4), [(2, 0, -1, 0, 0.3)]))
+    assert isinstance(cmd, ActionXY) and math.hypot(*cmd) <= 1.0 + 1e-9
