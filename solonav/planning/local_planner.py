@@ -48,20 +48,37 @@ class TrackPredictor:
 
     ``predict_tracks(time, tracks)`` returns (N, T, 2) world points in the order of ``tracks.ids``, what the
     predicted-trajectory layer takes; without it the layer uses constant velocity.
+
+    ``threads`` (default 1): torch's intra-op threads while the predictor runs (restored afterwards). One scene of
+    a few people is far too small to gain from more, and in parallel evaluation workers (one process per core)
+    torch's default of one thread per core oversubscribes the CPUs: 2 workers on 2 cores took ~30 ms per step
+    instead of ~2.5 ms. None leaves torch's setting alone.
     """
 
-    def __init__(self, predictor=None) -> None:
+    def __init__(self, predictor=None, threads: int | None = 1) -> None:
         from solonav.predict import TrackHistory, default_predictor
 
         self.predictor = predictor if predictor is not None else default_predictor()
         self.history = TrackHistory.for_predictor(self.predictor)
+        self.threads = threads
 
     def reset(self) -> None:
         self.history.reset()
 
     def predict_tracks(self, time: float, tracks) -> np.ndarray:
         self.history.update(time, tracks)
-        return self.history.predict(self.predictor).points_for(tracks.ids)
+        if self.threads is None:
+            return self.history.predict(self.predictor).points_for(tracks.ids)
+        import torch
+
+        before = torch.get_num_threads()
+        if before != self.threads:
+            torch.set_num_threads(self.threads)
+        try:
+            return self.history.predict(self.predictor).points_for(tracks.ids)
+        finally:
+            if before != self.threads:
+                torch.set_num_threads(before)
 
 
 @dataclass

@@ -1,11 +1,12 @@
 """The last check on every command: no motion into an imminent collision with a person or an obstacle.
 
-Each candidate command is simulated for ``horizon`` seconds against the people (moving at their tracked
+Each candidate command is simulated for ``horizon`` (3) seconds against the people (moving at their tracked
 velocities), and for ``static_horizon`` seconds against the LiDAR returns (static: the robot can always stop
 before them, so only the near future matters, with ``static_margin``). A candidate is admissible when its
 smallest gap stays above ``margin``.
 The planner's command is kept if admissible; otherwise, for a holonomic robot, the admissible candidate closest to
-it (the command turned by up to ``max_turn`` and/or slowed by ``scales``) is taken; if none is admissible, the
+it (the command turned by up to ``max_turn`` and/or slowed by ``scales``, and with ``escape`` every such turn at
+full speed ``v_pref``) is taken; if none is admissible, the
 candidate that keeps the largest gap, when it beats standing still (escaping someone who walks at the robot);
 otherwise the robot stops.
 For a unicycle the candidates are the command slowed down. ``SafetyConfig(enabled=False)`` switches it off, for
@@ -25,15 +26,16 @@ from solonav.utils.validation import check_positive
 @dataclass(frozen=True)
 class SafetyConfig:
     enabled: bool = True
-    horizon: float = 1.5
+    horizon: float = 3.0  # s of look-ahead against people (1.5 before; see docs/planning.md)
     margin: float = 0.2
-    samples: int = 12
+    samples: int = 24  # one every 0.125 s
     scales: tuple[float, ...] = (1.0, 0.6, 0.3)
     max_turn: float = np.pi
     turn_steps: int = 12
     uncertainty: float = 0.0  # m/s: each person's disc grows by this much per second of look-ahead
     static_horizon: float = 0.5  # static obstacles: the robot can always stop, so look only this far ahead
     static_margin: float = 0.05
+    escape: bool = True  # holonomic: also try every turn at full speed (v_pref), e.g. to outrun someone behind
 
     def __post_init__(self) -> None:
         check_positive("safety.horizon", self.horizon)
@@ -105,6 +107,11 @@ def safe_command(command, observation, dt: float, config: SafetyConfig | None = 
         rotated = np.stack([c * desired[0] - s * desired[1], s * desired[0] + c * desired[1]], -1)  # (T, 2)
         scales = np.asarray(config.scales)
         candidates = (rotated[None] * scales[:, None, None]).reshape(-1, 2)
+        if config.escape:
+            speed = float(np.hypot(*desired))
+            base = desired / speed if speed > 1e-6 else np.array([np.cos(robot.heading), np.sin(robot.heading)])
+            fast = robot.v_pref * np.stack([c * base[0] - s * base[1], s * base[0] + c * base[1]], -1)
+            candidates = np.concatenate([candidates, fast])
     else:
         candidates = np.stack([_velocities(ActionVW(command.v * k, command.w), robot.heading, dt)
                                for k in config.scales])

@@ -152,3 +152,102 @@ def test_learned_trajectory_prediction_feeds_the_feature_layer():
         obs = world.step(planner.act(obs)).observation
     layer = planner.last.features[4]
     assert np.all(np.isfinite(layer)) and layer.min() < 0  # someone's predicted path crosses the grid
+
+
+def _recorded_tracks(steps: int = 40):
+    """People tracks from a closed-loop circle-crossing run, with a short occlusion and a person leaving."""
+    from types import SimpleNamespace
+
+    from solonav.sim.scenarios import make_scene
+
+    world = World(WorldConfig(robot=RobotConfig(visible=True)))
+    planner = solo_policy()
+    obs = world.reset(make_scene("circle_crossing", "val", 3))
+    planner.reset(world.episode_info())
+    record = []
+    for k in range(steps):
+        people = obs.people
+        keep = np.ones(len(people.ids), bool)
+        if 10 <= k < 13:
+            keep &= people.ids != people.ids[1]  # occluded for 0.75 s (< max_age)
+        if k >= 20:
+            keep &= people.ids != people.ids[-1]  # gone for good
+        record.append((obs.time, SimpleNamespace(ids=people.ids[keep].copy(), positions=people.positions[keep].copy(),
+                                                 velocities=people.velocities[keep].copy())))
+        result = world.step(planner.act(obs))
+        if result.done:
+            break
+        obs = result.observation
+    return record
+
+
+def _reference_histories(record, upto: int, obs_len: int, dt: float, max_age: float):
+    """The documented resampling, one person and one query time at a time, from every sample so far."""
+    now = record[upto][0]
+    samples: dict[int, list] = {}
+    for time, tr in record[: upto + 1]:
+        for i, p, v in zip(tr.ids.tolist(), tr.positions, tr.velocities, strict=True):
+            samples.setdefault(int(i), []).append((time, p, v))
+    out = {}
+    for i, s in samples.items():
+        if s[-1][0] < now - max_age - 1e-9:
+            continue
+        hist, mask = [], []
+        for k in range(obs_len):
+            q = now - (obs_len - 1 - k) * dt
+            before = [x for x in s if x[0] <= q + 1e-9]
+            after = [x for x in s if x[0] >= q - 1e-9]
+            if before and after:
+                (t0, p0, _), (t1, p1, _) = before[-1], after[0]
+                w = 0.0 if t1 - t0 <= 1e-9 else (q - t0) / (t1 - t0)
+                hist.append(p0 + w * (p1 - p0))
+                mask.append(True)
+            else:
+                t0, p0, v0 = s[0] if not before else s[-1]
+                hist.append(p0 + (q - t0) * np.where(np.isfinite(v0), v0, 0.0))
+                mask.append(False)
+        out[i] = (np.array(hist), np.array(mask))
+    return out
+
+
+def test_track_predictor_matches_a_reference_history_and_prediction():
+    from solonav.planning.local_planner import TrackPredictor
+
+    record = _recorded_tracks()
+    fast = TrackPredictor()  # one torch thread while predicting
+    plain = TrackPredictor(fast.predictor, threads=None)
+    history = fast.history
+    threads = torch.get_num_threads()
+    for step, (time, tr) in enumerate(record):
+        points = fast.predict_tracks(time, tr)
+        assert torch.get_num_threads() == threads  # restored
+        np.testing.assert_allclose(points, plain.predict_tracks(time, tr), rtol=0, atol=1e-6)
+        ids, hist, mask = history.histories()
+        ref = _reference_histories(record, step, history.obs_len, history.dt, history.max_age)
+        assert sorted(ids.tolist()) == sorted(ref)
+        for i, h, m in zip(ids.tolist(), hist, mask, strict=True):
+            np.testing.assert_allclose(h, ref[i][0], rtol=0, atol=1e-9)
+            np.testing.assert_array_equal(m, ref[i][1])
+        # the network sees exactly those histories
+        expected = fast.predictor.predict(hist, mask)
+        order = [ids.tolist().index(i) for i in tr.ids.tolist()]
+        np.testing.assert_allclose(points, expected[order], rtol=0, atol=1e-6)
+
+
+def test_safety_check_outruns_someone_walking_up_from_behind():
+    # The robot creeps towards its goal (the PID brakes) while a person walks up behind it at 1 m/s: every slowed
+    # version of the command is caught, so the check must also consider full speed.
+    world, obs = observe(humans=[(0.0, -5.0)], goals=[(0.0, 8.0)])
+    world.human_vel = np.array([[0.0, 1.0]])
+    obs = world.observe()
+    slow = ActionXY(0.0, 0.2)
+    report = safe_command(slow, obs, 0.25)
+    assert report.reason == "adjusted" and report.gap >= SafetyConfig().margin
+    assert math.hypot(report.command.vx, report.command.vy) == pytest.approx(obs.robot.v_pref)
+    without = safe_command(slow, obs, 0.25, SafetyConfig(escape=False))
+    assert without.gap < report.gap
+
+
+def test_safety_check_leaves_the_planner_alone_away_from_people():
+    _, obs = observe(humans=[(6.0, 6.0)], goals=[(6.0, 9.0)])
+    assert safe_command(ActionXY(0.0, 1.0), obs, 0.25).reason == "clear"
