@@ -10,14 +10,13 @@ Seeds follow CrowdNav: validation case i has seed i, test case i seed 1000 + i, 
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
-from solonav.utils.validation import ConfigError, check_in, check_positive
+from solonav.utils.validation import ConfigError, check_in, check_positive, with_options
 
 SPLIT_OFFSETS = {"val": 0, "test": 1000, "train": 2000}
 SPLIT_SIZES = {"val": 100, "test": 500, "train": 2**32 - 1 - 2000}
@@ -127,14 +126,7 @@ def _place(draw: Callable[[], tuple[float, float]], clear: Callable[[float, floa
 
 def apply_options(layout_cls: type, scenario: str, layout, overrides: dict):
     """``layout`` (or the defaults) with the scenario options ``overrides``, refusing unknown ones by name."""
-    layout = layout or layout_cls()
-    if overrides:
-        known = sorted(layout_cls.__dataclass_fields__)
-        unknown = sorted(set(overrides) - set(known))
-        if unknown:
-            raise ConfigError(f"unknown scenario option(s) {unknown} for {scenario}; known: {known}")
-        layout = dataclasses.replace(layout, **overrides)
-    return layout
+    return with_options(layout or layout_cls(), "scenario", overrides, f" for {scenario}")
 
 
 def circle_crossing(seed: int, layout: CrowdNavLayout | None = None, **overrides) -> Scene:

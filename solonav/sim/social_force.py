@@ -54,7 +54,6 @@ gives any member a new goal (on arrival), the whole group takes it.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -62,7 +61,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from solonav.utils.validation import ConfigError, check_finite, check_positive
+from solonav.utils.validation import ConfigError, check_finite, check_positive, with_options
 
 if TYPE_CHECKING:
     from solonav.sim.obstacles import ObstacleSet
@@ -332,14 +331,7 @@ class SocialForceHumans:
     """A PedSim-like social force crowd (see the module docstring); options are :class:`SocialForceParams` fields."""
 
     def __init__(self, params: SocialForceParams | None = None, **options) -> None:
-        params = params or SocialForceParams()
-        if options:
-            known = sorted(SocialForceParams.__dataclass_fields__)
-            unknown = sorted(set(options) - set(known))
-            if unknown:
-                raise ConfigError(f"unknown social_force option(s) {unknown}; known: {known}")
-            params = dataclasses.replace(params, **options)
-        self.params = params
+        self.params = with_options(params or SocialForceParams(), "social_force", options)
         self._n = 0
 
     # --- episode ----------------------------------------------------------------------------------------

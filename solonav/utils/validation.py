@@ -62,3 +62,14 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any] | None, *, prefix: st
             value = config_from_dict(hint, value, prefix=f"{prefix}{key}.")
         kwargs[key] = value
     return cls(**kwargs)
+
+
+def with_options(instance: T, what: str, options: Mapping[str, Any], context: str = "") -> T:
+    """A copy of the dataclass ``instance`` with ``options`` applied, refusing unknown option names by name."""
+    if not options:
+        return instance
+    known = sorted(f.name for f in dataclasses.fields(instance))  # type: ignore[arg-type]
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ConfigError(f"unknown {what} option(s) {unknown}{context}; known: {known}")
+    return dataclasses.replace(instance, **options)  # type: ignore[type-var]
