@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import time
 
@@ -20,7 +19,7 @@ import numpy as np
 import torch
 
 from solonav.predict.data import load_split
-from solonav.predict.models import ModelConfig, SocialLSTM, build_model
+from solonav.predict.models import ModelConfig, build_model, social_lstm_reference
 from solonav.predict.predictor import ConstantVelocity, TorchPredictor, get_predictor
 from solonav.predict.train import TrainConfig, train_model
 
@@ -29,42 +28,6 @@ def scene(n: int, rng: np.random.Generator) -> np.ndarray:
     start = rng.uniform(-4, 4, (n, 1, 2))
     vel = rng.uniform(-0.5, 0.5, (n, 1, 2))
     return start + vel * np.arange(8)[None, :, None] + rng.normal(0, 0.02, (n, 8, 2))
-
-
-def loop_social_lstm(model: SocialLSTM, obs: np.ndarray) -> np.ndarray:
-    """Per-person reference: every pooling grid built by looping over people and neighbours in Python."""
-    c = model.config
-    x = torch.as_tensor(obs, dtype=torch.float32)
-    n = len(x)
-    cell = c.neighborhood / c.grid
-
-    def pool(pos, h):
-        rows = []
-        for i in range(n):
-            grid = torch.zeros(c.grid, c.grid, c.hidden)
-            for j in range(n):
-                if j != i:
-                    dx, dy = (pos[j] - pos[i]).tolist()
-                    cx, cy = math.floor(dx / cell + c.grid / 2), math.floor(dy / cell + c.grid / 2)
-                    if 0 <= cx < c.grid and 0 <= cy < c.grid:
-                        grid[cx, cy] += h[j]
-            rows.append(grid.reshape(-1))
-        return torch.relu(model.pool_embed(torch.stack(rows)))
-
-    with torch.inference_mode():
-        h = torch.zeros(n, c.hidden)
-        cs = torch.zeros(n, c.hidden)
-        for t in range(c.obs_len - 1):
-            d = x[:, t + 1] - x[:, t]
-            h, cs = model.cell(torch.cat([torch.relu(model.input_embed(d)), pool(x[:, t + 1], h)], 1), (h, cs))
-        pos, out, d = x[:, -1], [], x[:, -1] - x[:, -2]
-        for k in range(c.pred_len):
-            d = d + model.output(h) if c.residual else model.output(h)
-            pos = pos + d
-            out.append(pos)
-            if k + 1 < c.pred_len:
-                h, cs = model.cell(torch.cat([torch.relu(model.input_embed(d)), pool(pos, h)], 1), (h, cs))
-        return torch.stack(out, 1).numpy()
 
 
 def time_call(fn, repeat: int) -> float:
@@ -103,8 +66,8 @@ def main() -> None:
         results["inference_ms"][kind] = 1e3 * time_call(lambda p=p: p.predict(hist), 300)
         results.setdefault("weights", {})[kind] = origin
         if kind == "social_lstm":
-            slow = time_call(lambda p=p: loop_social_lstm(p.model, hist), 5)
-            np.testing.assert_allclose(loop_social_lstm(p.model, hist), p.predict(hist), atol=1e-4)
+            slow = time_call(lambda p=p: social_lstm_reference(p.model, hist).numpy(), 5)
+            np.testing.assert_allclose(social_lstm_reference(p.model, hist).numpy(), p.predict(hist), atol=1e-4)
             results["inference_ms"]["social_lstm_per_person_loop"] = 1e3 * slow
             results["speedup_vs_loop"] = slow / (results["inference_ms"][kind] / 1e3)
     if not args.no_train:

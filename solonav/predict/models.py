@@ -205,6 +205,45 @@ class SocialLSTM(nn.Module):
         return torch.stack(out, dim=1)
 
 
+def social_lstm_reference(model: SocialLSTM, obs) -> torch.Tensor:
+    """The same Social-LSTM forward pass, one person and one neighbour at a time (the obvious per-person
+    implementation): the independent reference that tests and the benchmark compare the vectorised model with."""
+    import math
+
+    c = model.config
+    x = torch.as_tensor(obs, dtype=torch.float32)
+    n = len(x)
+    cell = c.neighborhood / c.grid
+
+    def pool(pos: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        rows = []
+        for i in range(n):
+            grid = torch.zeros(c.grid, c.grid, c.hidden)
+            for j in range(n):
+                if j != i:
+                    dx, dy = (pos[j] - pos[i]).tolist()
+                    cx, cy = math.floor(dx / cell + c.grid / 2), math.floor(dy / cell + c.grid / 2)
+                    if 0 <= cx < c.grid and 0 <= cy < c.grid:
+                        grid[cx, cy] += h[j]
+            rows.append(grid.reshape(-1))
+        return torch.relu(model.pool_embed(torch.stack(rows)))
+
+    with torch.no_grad():
+        h = torch.zeros(n, c.hidden)
+        cs = torch.zeros(n, c.hidden)
+        for t in range(c.obs_len - 1):
+            d = x[:, t + 1] - x[:, t]
+            h, cs = model.cell(torch.cat([torch.relu(model.input_embed(d)), pool(x[:, t + 1], h)], 1), (h, cs))
+        pos, out, d = x[:, -1], [], x[:, -1] - x[:, -2]
+        for k in range(c.pred_len):
+            d = d + model.output(h) if c.residual else model.output(h)
+            pos = pos + d
+            out.append(pos)
+            if k + 1 < c.pred_len:
+                h, cs = model.cell(torch.cat([torch.relu(model.input_embed(d)), pool(pos, h)], 1), (h, cs))
+        return torch.stack(out, 1)
+
+
 def ego_frames(obs: torch.Tensor, min_speed: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Each track's frame: unit heading (N, 2) of the last displacement, mean speed per step clamped to
     ``min_speed`` (N,), and the last displacement (N, 2). A track with no last motion takes the direction of its

@@ -15,6 +15,7 @@ from solonav.predict.models import (
     build_model,
     grid_cells,
     scene_pairs,
+    social_lstm_reference,
     social_pool,
 )
 from solonav.predict.predictor import ConstantVelocity, LinearFit, TorchPredictor
@@ -87,41 +88,6 @@ def test_pooling_sums_neighbours_in_one_cell():
     assert pooled[0, 10] == 3.0 and pooled[0].sum() == 3.0
 
 
-def loop_social_lstm(model: SocialLSTM, obs: torch.Tensor) -> torch.Tensor:
-    """The same network, one person and one neighbour at a time (the obvious per-person implementation)."""
-    c = model.config
-    n = obs.shape[0]
-    cell_size = c.neighborhood / c.grid
-
-    def pool(pos, h):
-        rows = []
-        for i in range(n):
-            grid = torch.zeros(c.grid, c.grid, c.hidden)
-            for j in range(n):
-                if j == i:
-                    continue
-                dx, dy = (pos[j] - pos[i]).tolist()
-                cx, cy = math.floor(dx / cell_size + c.grid / 2), math.floor(dy / cell_size + c.grid / 2)
-                if 0 <= cx < c.grid and 0 <= cy < c.grid:
-                    grid[cx, cy] += h[j]
-            rows.append(grid.reshape(-1))
-        return torch.relu(model.pool_embed(torch.stack(rows)))
-
-    h = torch.zeros(n, c.hidden)
-    cs = torch.zeros(n, c.hidden)
-    for t in range(c.obs_len - 1):
-        d = obs[:, t + 1] - obs[:, t]
-        h, cs = model.cell(torch.cat([torch.relu(model.input_embed(d)), pool(obs[:, t + 1], h)], 1), (h, cs))
-    pos, out = obs[:, -1], []
-    for k in range(c.pred_len):
-        d = model.output(h)
-        pos = pos + d
-        out.append(pos)
-        if k + 1 < c.pred_len:
-            h, cs = model.cell(torch.cat([torch.relu(model.input_embed(d)), pool(pos, h)], 1), (h, cs))
-    return torch.stack(out, 1)
-
-
 def crowd(n: int, seed: int) -> torch.Tensor:
     rng = np.random.default_rng(seed)
     start = rng.uniform(-1.5, 1.5, (n, 1, 2))
@@ -136,7 +102,7 @@ def test_social_lstm_vectorised_equals_per_person_loop():
     obs = crowd(6, 1)
     with torch.no_grad():
         fast = model(obs, scene_pairs(np.array([0, 6])))
-        slow = loop_social_lstm(model, obs)
+        slow = social_lstm_reference(model, obs)
     torch.testing.assert_close(fast, slow, rtol=1e-5, atol=1e-5)
 
 
