@@ -19,6 +19,7 @@ SPLITS = ("val", "test", "train")
 def _world_config(args: argparse.Namespace):
     """A WorldConfig from --config (YAML) and the command-line overrides."""
     from solonav.sim.robot import RobotConfig
+    from solonav.sim.scenarios import scenario_human_policy
     from solonav.sim.world import WorldConfig
     from solonav.utils.validation import config_from_dict
 
@@ -39,17 +40,11 @@ def _world_config(args: argparse.Namespace):
     if args.visible:
         robot = dataclasses.replace(robot, visible=True)
     humans = config.humans
-    human_policy = args.human_policy or _scenario_human_policy(args.scenario)
+    human_policy = args.human_policy or scenario_human_policy(args.scenario)
     if human_policy:
         humans = dataclasses.replace(humans, policy=human_policy,
                                      new_goal_on_arrival=humans.new_goal_on_arrival or human_policy == "social_force")
     return dataclasses.replace(config, robot=robot, humans=humans)
-
-
-def _scenario_human_policy(scenario: str) -> str | None:
-    from solonav.sim.scenarios import make_scene
-
-    return make_scene(scenario, "test", 0).extras.get("human_policy")
 
 
 def _policy_options(args: argparse.Namespace) -> dict:

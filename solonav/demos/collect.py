@@ -55,7 +55,7 @@ def default_world_config(scenario: str) -> WorldConfig:
     """CrowdNav's world, with the crowd model a scenario asks for (``extras["human_policy"]``, e.g. the hall)
     and a time limit long enough for its crossing (:func:`scene_time_limit`)."""
     scene = make_scene(scenario, "test", 0)
-    policy = scene.extras.get("human_policy")
+    policy = scene.human_policy
     config = WorldConfig()
     if policy:
         config = dataclasses.replace(config, humans=dataclasses.replace(
