@@ -15,9 +15,13 @@ from solonav.utils.validation import check_in
 POLICIES: dict[str, str] = {
     "orca": "solonav.baselines.orca:ORCARobot",
     "straight": "solonav.baselines.straight:StraightToGoal",
+    "social-force": "solonav.baselines.social_force_robot:SocialForceRobot",
     "solo": "solonav.planning.local_planner:solo_policy",
     "solo-dirl": "solonav.planning.local_planner:solo_dirl_policy",
     "crowdnav-rl": "solonav.baselines.crowdnav_rl:value_network_policy",  # CADRL / LSTM-RL / SARL; needs --model
+    "sarl": "solonav.baselines.crowdnav_rl:sarl_policy",  # the shipped weights
+    "lstm-rl": "solonav.baselines.crowdnav_rl:lstm_rl_policy",
+    "cadrl": "solonav.baselines.crowdnav_rl:cadrl_policy",
 }
 
 

@@ -82,7 +82,7 @@ def test_console_script_runs():
 def test_ci_runs_exactly_the_readme_test_command():
     readme = (ROOT / "README.md").read_text()
     ci_lines = [line for line in (ROOT / ".ci" / "run").read_text().splitlines()
-                if line.strip() and not line.startswith(("#", "set ", "cd "))]
+                if line.strip() and not line.startswith(("#", "set ", "cd ", "export "))]
     assert len(ci_lines) == 1
     blocks = re.findall(r"```bash\n(.*?)```", readme, flags=re.S)
     assert ci_lines[0] in [b.strip() for b in blocks]

@@ -33,11 +33,11 @@ Weights are saved as a plain ``state_dict`` (:func:`save_value_net`) with a JSON
 from __future__ import annotations
 
 import copy
+import io
 import json
 import math
 import time
-from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,6 +50,8 @@ from solonav.baselines.value_nets import JOINT_STATE_DIM, make_value_net
 from solonav.sim.robot import ActionVW, ActionXY, Command, RobotConfig
 from solonav.sim.scenarios import make_scene
 from solonav.sim.world import EpisodeInfo, Event, Observation, World, WorldConfig
+from solonav.utils.io import atomic_write_bytes, atomic_write_text
+from solonav.utils.validation import ConfigError, check_in, check_positive
 
 GAMMA = 0.9
 SPEED_SAMPLES = 5
@@ -61,6 +63,7 @@ DISCOMFORT_PENALTY_FACTOR = 0.5
 # CrowdNav's ``multiagent_training``: CADRL is trained with one human (and valued as the minimum over pairs in a
 # crowd), LSTM-RL and SARL with the full crowd.
 MULTIAGENT_TRAINING = {"cadrl": False, "lstm_rl": True, "sarl": True}
+LOOKAHEADS = ("cv", "oracle")
 FAR_HUMAN_DISTANCE = 100.0  # a virtual, still human this far behind the robot stands in for an empty crowd
 
 
@@ -182,27 +185,40 @@ def step_reward(event: Event, min_gap: float, dt: float) -> float:
 
 # --- the policy -------------------------------------------------------------------------------------------------
 class ValueNetworkPolicy:
-    """A CrowdNav value-network policy: one-step lookahead over the 81 actions, humans at constant velocity.
+    """A CrowdNav value-network policy: one-step lookahead over the 81 actions.
+
+    ``lookahead="cv"`` propagates the humans by constant velocity (CrowdNav's ``query_env = False``, what a real
+    robot can do); ``"oracle"`` asks the simulator where they will be (CrowdNav's default ``query_env = True``,
+    through :meth:`World.peek_human_velocities`; needs :meth:`bind_world`).
 
     ``epsilon`` > 0 explores (a uniformly random action with that probability), as CrowdNav's training phase.
     After each ``act``, ``last_state`` holds the observation's joint state and ``last_values`` the 81 scores.
     """
 
     def __init__(self, net: nn.Module, kind: str | None = None, gamma: float = GAMMA, epsilon: float = 0.0,
-                 seed: int = 0) -> None:
+                 seed: int = 0, lookahead: str = "cv") -> None:
+        check_in("lookahead", lookahead, LOOKAHEADS)
         self.net = net
         self.kind = kind or getattr(net, "kind", "value")
-        self.name = self.kind
+        self.lookahead = lookahead
+        self.name = self.kind if lookahead == "cv" else f"{self.kind}-oracle"
         self.gamma = gamma
         self.epsilon = epsilon
         self.rng = np.random.default_rng(seed)
         self.info: EpisodeInfo | None = None
         self.actions: ActionSpace | None = None
+        self.world: World | None = None
         self.last_state: torch.Tensor | None = None
         self.last_values: torch.Tensor | None = None
         self.last_action: int | None = None
 
+    def bind_world(self, world: World) -> None:
+        """Give the ``oracle`` lookahead the simulator to query (CrowdNav's ``set_env``); the runner calls it."""
+        self.world = world
+
     def reset(self, info: EpisodeInfo) -> None:
+        if self.lookahead == "oracle" and self.world is None:
+            raise RuntimeError("the oracle lookahead needs the simulator: call bind_world(world) first")
         self.info = info
         self.actions = action_space(info.robot.v_pref, info.robot.kinematics)
 
@@ -244,7 +260,12 @@ class ValueNetworkPolicy:
         pos = s[0:2].unsqueeze(0) + vel * dt
         n_actions = len(speeds)
         next_self = torch.cat([pos, vel, s[4:8].expand(n_actions, 4), theta.unsqueeze(1)], dim=1)
-        next_humans = torch.cat([h[:, 0:2] + h[:, 2:4] * dt, h[:, 2:5]], dim=1)  # constant velocity
+        if self.lookahead == "oracle" and len(observation.humans):
+            assert self.world is not None
+            velocity = torch.as_tensor(self.world.peek_human_velocities(), dtype=torch.float64)
+        else:
+            velocity = h[:, 2:4]  # constant velocity
+        next_humans = torch.cat([h[:, 0:2] + velocity * dt, velocity, h[:, 4:5]], dim=1)
         reward = lookahead_reward(pos, s[5:7].unsqueeze(0), float(s[4]), next_humans[:, 0:2], next_humans[:, 4], dt)
         states = rotate(next_self, next_humans.unsqueeze(0).expand(n_actions, -1, -1), kinematics).float()
         next_values = self.net(states).squeeze(1).double()
@@ -337,70 +358,171 @@ def fit_value_net(net: nn.Module, states: torch.Tensor, values: torch.Tensor, ep
 
 
 # --- reinforcement learning -------------------------------------------------------------------------------------
-def train_rl(net: nn.Module, episodes: int, scenario: str = "circle_crossing", config: WorldConfig | None = None,
-             start: int = 0, lr: float = 0.001, train_batches: int = 100, batch_size: int = 100,
-             capacity: int = 100_000, target_update_interval: int = 50, epsilon_start: float = 0.5,
-             epsilon_end: float = 0.1, epsilon_decay: float = 4000, gamma: float = GAMMA,
-             memory: deque | None = None, seed: int = 0, scenario_options: dict | None = None) -> dict:
+class ReplayMemory:
+    """CrowdNav's replay memory of ``(joint state, value target)`` pairs, as preallocated tensors (a ring buffer).
+
+    Every state must have the same number of humans (the first push fixes the shape); the oldest pairs are
+    overwritten once ``capacity`` is reached.
+    """
+
+    def __init__(self, capacity: int = 100_000) -> None:
+        self.capacity = int(check_positive("capacity", capacity))
+        self.states: torch.Tensor | None = None
+        self.values = torch.zeros(capacity)
+        self.size = 0
+        self.position = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def push(self, states: torch.Tensor, values: torch.Tensor) -> None:
+        """Append ``states`` ``(M, N, 13)`` with their targets ``(M,)``."""
+        if self.states is None:
+            self.states = torch.zeros(self.capacity, *states.shape[1:])
+        elif states.shape[1:] != self.states.shape[1:]:
+            raise ValueError(f"replay memory holds states of shape {tuple(self.states.shape[1:])}, "
+                             f"got {tuple(states.shape[1:])}")
+        for start in range(0, len(states), self.capacity):
+            chunk_s, chunk_v = states[start:start + self.capacity], values[start:start + self.capacity]
+            idx = (self.position + torch.arange(len(chunk_s))) % self.capacity
+            self.states[idx] = chunk_s
+            self.values[idx] = chunk_v
+            self.position = int((self.position + len(chunk_s)) % self.capacity)
+            self.size = min(self.size + len(chunk_s), self.capacity)
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """A uniform random batch (with replacement)."""
+        if self.states is None or self.size == 0:
+            raise ValueError("cannot sample from an empty replay memory")
+        idx = torch.randint(self.size, (batch_size,), generator=generator)
+        return self.states[idx], self.values[idx]
+
+
+@dataclass(frozen=True)
+class RLConfig:
+    """CrowdNav's ``train.config`` RL settings (its defaults, but the episode count, which is ours to choose)."""
+
+    episodes: int = 10_000
+    lr: float = 0.001
+    train_batches: int = 100
+    batch_size: int = 100
+    capacity: int = 100_000
+    target_update_interval: int = 50
+    epsilon_start: float = 0.5
+    epsilon_end: float = 0.1
+    epsilon_decay: float = 4000
+    evaluation_interval: int = 1000
+    validation_cases: int = 100
+
+
+def run_value_episode(world: World, policy: ValueNetworkPolicy, scene, gamma: float = GAMMA,
+                      ) -> tuple[list[torch.Tensor], list[float], Event, float]:
+    """One episode of ``policy``: the joint states it saw (and the last), CrowdNav rewards, the end event, time."""
+    policy.bind_world(world)
+    observation = world.reset(scene)
+    policy.reset(world.episode_info())
+    states, rewards = [], []
+    done, event = False, Event.NOTHING
+    while not done:
+        command = policy.act(observation)
+        states.append(policy.last_state)
+        result = world.step(command)
+        event = result.event
+        rewards.append(step_reward(event, result.min_gap, world.time_step))
+        observation, done = result.observation, result.done
+    states.append(joint_state(observation))
+    return states, rewards, event, world.time
+
+
+def validate(policy: ValueNetworkPolicy, n_cases: int = 100, scenario: str = "circle_crossing",
+             config: WorldConfig | None = None, scenario_options: dict | None = None) -> dict:
+    """Greedy episodes on the first ``n_cases`` validation cases: success/collision/timeout rates, mean time."""
+    world = World(config or il_world_config())
+    epsilon, policy.epsilon = policy.epsilon, 0.0
+    counts = {"success": 0, "collision": 0, "timeout": 0}
+    times = []
+    for index in range(n_cases):
+        _, _, event, seconds = run_value_episode(world, policy, make_scene(scenario, "val", index,
+                                                                           **(scenario_options or {})))
+        key = event.value if event.value in counts else "timeout"
+        counts[key] += 1
+        if event is Event.SUCCESS:
+            times.append(seconds)
+    policy.epsilon = epsilon
+    return {**{k: v / n_cases for k, v in counts.items()}, "time": float(np.mean(times)) if times else None,
+            "cases": n_cases}
+
+
+def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle_crossing",
+             config: WorldConfig | None = None, start: int = 0, gamma: float = GAMMA,
+             memory: ReplayMemory | None = None, seed: int = 0, scenario_options: dict | None = None,
+             lookahead: str = "oracle", progress: Callable[[int, dict], None] | None = None) -> dict:
     """CrowdNav's RL phase on our simulator: epsilon-greedy episodes into replay, target-network TD updates.
 
-    ``memory`` may be pre-filled with IL ``(state, value)`` pairs, as CrowdNav keeps them. Each episode is one
-    sample episode on train case ``start + episode`` (stored only if it ends in success or collision, CrowdNav's
-    rule), then ``train_batches`` SGD (momentum 0.9) steps on the replay memory. Returns a record of the run. For CADRL
-    pass ``scenario_options=training_scenario_options("cadrl")`` (one human), as CrowdNav.
+    ``memory`` may hold the IL pairs, as CrowdNav keeps them. Each episode runs train case ``start + episode``
+    (stored only if it ends in success or collision, CrowdNav's rule), then ``rl.train_batches`` SGD steps
+    (momentum 0.9) on the replay memory; the target network is copied every ``rl.target_update_interval``
+    episodes. Every ``rl.evaluation_interval`` episodes (and at the end) the greedy policy runs the validation
+    cases; the weights with the best validation result (success, then time) are kept in the record's
+    ``best_state``. For CADRL pass ``scenario_options=training_scenario_options("cadrl")`` (one human).
     """
+    rl = rl or RLConfig()
     world = World(config or il_world_config())
     target = copy.deepcopy(net).eval()
-    policy = ValueNetworkPolicy(net, seed=seed)
-    optimizer = torch.optim.SGD(net.parameters(), lr=lr, momentum=0.9)
+    policy = ValueNetworkPolicy(net, seed=seed, lookahead=lookahead)
+    optimizer = torch.optim.SGD(net.parameters(), lr=rl.lr, momentum=0.9)
     criterion = nn.MSELoss()
-    memory = memory if memory is not None else deque(maxlen=capacity)
+    memory = memory if memory is not None else ReplayMemory(rl.capacity)
     generator = torch.Generator().manual_seed(seed)
+    discount = gamma ** (world.time_step * world.robot_config.v_pref)
     outcomes: dict[str, int] = {}
     losses: list[float] = []
+    evaluations: list[dict] = []
+    best: tuple | None = None
+    best_state = copy.deepcopy(net.state_dict())
     t0 = time.perf_counter()
-    for episode in range(episodes):
-        policy.epsilon = (epsilon_end if episode >= epsilon_decay
-                          else epsilon_start + (epsilon_end - epsilon_start) / epsilon_decay * episode)
+    for episode in range(rl.episodes):
+        policy.epsilon = (rl.epsilon_end if episode >= rl.epsilon_decay else
+                          rl.epsilon_start + (rl.epsilon_end - rl.epsilon_start) / rl.epsilon_decay * episode)
         net.eval()
-        observation = world.reset(make_scene(scenario, "train", start + episode, **(scenario_options or {})))
-        policy.reset(world.episode_info())
-        states, rewards = [], []
-        done, event = False, Event.NOTHING
-        while not done:
-            command = policy.act(observation)
-            states.append(policy.last_state)
-            result = world.step(command)
-            event = result.event
-            rewards.append(step_reward(event, result.min_gap, world.time_step))
-            observation, done = result.observation, result.done
+        scene = make_scene(scenario, "train", start + episode, **(scenario_options or {}))
+        states, rewards, event, _ = run_value_episode(world, policy, scene, gamma)
         outcomes[event.value] = outcomes.get(event.value, 0) + 1
         if event in (Event.SUCCESS, Event.COLLISION):
-            states.append(joint_state(observation))
-            discount = gamma ** (world.time_step * world.robot_config.v_pref)
             with torch.no_grad():
                 next_values = target(torch.stack(states[1:])).squeeze(1)
-            for i, reward in enumerate(rewards):
-                value = reward if i == len(rewards) - 1 else reward + discount * float(next_values[i])
-                memory.append((states[i], torch.tensor(value, dtype=torch.float32)))
-        if len(memory) >= batch_size:
+            targets = torch.as_tensor(rewards, dtype=torch.float32) + discount * next_values
+            targets[-1] = rewards[-1]
+            memory.push(torch.stack(states[:-1]), targets)
+        if len(memory) >= rl.batch_size:
             net.train()
             total = 0.0
-            for _ in range(train_batches):
-                idx = torch.randint(len(memory), (batch_size,), generator=generator).tolist()
-                batch_states = torch.stack([memory[i][0] for i in idx])
-                batch_values = torch.stack([memory[i][1] for i in idx])
+            for _ in range(rl.train_batches):
+                batch_states, batch_values = memory.sample(rl.batch_size, generator)
                 optimizer.zero_grad()
                 loss = criterion(net(batch_states).squeeze(1), batch_values)
                 loss.backward()
                 optimizer.step()
                 total += loss.item()
-            losses.append(total / train_batches)
+            losses.append(total / rl.train_batches)
             net.eval()
-        if (episode + 1) % target_update_interval == 0:
+        if (episode + 1) % rl.target_update_interval == 0:
             target.load_state_dict(net.state_dict())
-    return {"episodes": episodes, "outcomes": outcomes, "losses": losses, "seconds": time.perf_counter() - t0,
-            "memory": len(memory)}
+        last = episode + 1 == rl.episodes
+        if rl.validation_cases and ((episode + 1) % rl.evaluation_interval == 0 or last):
+            result = {"episode": episode + 1, "seconds": round(time.perf_counter() - t0, 1),
+                      **validate(policy, rl.validation_cases, scenario, config, scenario_options)}
+            evaluations.append(result)
+            score = (result["success"], -(result["time"] or math.inf))
+            if best is None or score > best:
+                best = score
+                best_state = copy.deepcopy(net.state_dict())
+                result["best"] = True
+            if progress is not None:
+                progress(episode + 1, result)
+    return {"episodes": rl.episodes, "outcomes": outcomes, "losses": losses,
+            "seconds": time.perf_counter() - t0, "memory": len(memory), "evaluations": evaluations,
+            "best_state": best_state}
 
 
 # --- saving -----------------------------------------------------------------------------------------------------
@@ -408,9 +530,11 @@ def save_value_net(net: nn.Module, path: str | Path, record: dict | None = None)
     """Save ``net``'s plain ``state_dict`` to ``path`` and a JSON record (kind, training details) beside it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(net.state_dict(), path)
+    buffer = io.BytesIO()
+    torch.save(net.state_dict(), buffer)
+    atomic_write_bytes(path, buffer.getvalue())
     meta = {"kind": getattr(net, "kind", None), **(record or {})}
-    path.with_suffix(".json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    atomic_write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True) + "\n")
     return path
 
 
@@ -431,57 +555,145 @@ def training_scenario_options(kind: str) -> dict:
     return {} if MULTIAGENT_TRAINING[kind] else {"human_num": 1}
 
 
-def value_network_policy(weights: str | Path, epsilon: float = 0.0, seed: int = 0) -> ValueNetworkPolicy:
-    """A :class:`ValueNetworkPolicy` on the network saved at ``weights`` (for ``solonav.policies`` factories)."""
+SHIPPED_DIR = Path(__file__).resolve().parent.parent / "data" / "models" / "baselines"
+
+
+def shipped_weights(kind: str) -> Path:
+    """The shipped weights of ``kind`` (``solonav/data/models/baselines/<kind>.pt``, record beside it)."""
+    training_scenario_options(kind)  # names the valid kinds
+    path = SHIPPED_DIR / f"{kind}.pt"
+    if not path.is_file():
+        raise ConfigError(f"no shipped {kind} weights at {path}; train them with "
+                          f"`python -m solonav.baselines.crowdnav_rl {kind} --out {path}`")
+    return path
+
+
+def value_network_policy(weights: str | Path | None = None, epsilon: float = 0.0, seed: int = 0,
+                         lookahead: str = "cv", kind: str | None = None) -> ValueNetworkPolicy:
+    """A :class:`ValueNetworkPolicy` on the network saved at ``weights`` (default: the shipped ``kind``)."""
+    if weights is None:
+        if kind is None:
+            raise ConfigError("value_network_policy needs weights or a kind (cadrl, lstm_rl, sarl)")
+        weights = shipped_weights(kind)
     net = load_value_net(weights)
-    return ValueNetworkPolicy(net, getattr(net, "kind", None), epsilon=epsilon, seed=seed)
+    if kind is not None and getattr(net, "kind", kind) != kind:
+        raise ConfigError(f"{weights} holds a {net.kind} network, not {kind}")
+    return ValueNetworkPolicy(net, getattr(net, "kind", None), epsilon=epsilon, seed=seed, lookahead=lookahead)
+
+
+def sarl_policy(lookahead: str = "cv", weights: str | Path | None = None) -> ValueNetworkPolicy:
+    """The shipped SARL (for ``solonav.policies``)."""
+    return value_network_policy(weights, lookahead=lookahead, kind="sarl")
+
+
+def lstm_rl_policy(lookahead: str = "cv", weights: str | Path | None = None) -> ValueNetworkPolicy:
+    """The shipped LSTM-RL (for ``solonav.policies``)."""
+    return value_network_policy(weights, lookahead=lookahead, kind="lstm_rl")
+
+
+def cadrl_policy(lookahead: str = "cv", weights: str | Path | None = None) -> ValueNetworkPolicy:
+    """The shipped CADRL (for ``solonav.policies``)."""
+    return value_network_policy(weights, lookahead=lookahead, kind="cadrl")
 
 
 def train_il(kind: str, out: str | Path | None = None, n_episodes: int = 300, epochs: int = 50,
              lr: float = 0.01, seed: int = 0) -> tuple[nn.Module, dict]:
-    """Imitation-learn a ``kind`` network from ``n_episodes`` ORCA train cases; save it to ``out`` if given.
+    """Imitation-learn a ``kind`` network from ``n_episodes`` ORCA train cases; save it to ``out`` if given."""
+    net, record, _ = train_baseline(kind, out, il_episodes=n_episodes, il_epochs=epochs, il_lr=lr, seed=seed,
+                                    rl=None)
+    return net, record
 
-    CADRL's cases have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five.
+
+def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 3000, il_epochs: int = 50,
+                   il_lr: float = 0.01, rl: RLConfig | None = RLConfig(), lookahead: str = "oracle",
+                   seed: int = 0, log: Callable[[str], None] | None = None,
+                   ) -> tuple[nn.Module, dict, ReplayMemory]:
+    """CrowdNav's whole training of a ``kind`` network: IL from ORCA episodes, then RL (``rl=None``: IL only).
+
+    IL runs train cases ``0 .. il_episodes - 1``, RL the cases after them, so no case is seen twice. CADRL's cases
+    have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five; the robot is
+    holonomic and invisible (CrowdNav's ``env.config``). The saved weights are RL's best on validation (success
+    rate, then time, every ``rl.evaluation_interval`` episodes), the record says which.
     """
+    say = log or (lambda message: None)
     torch.manual_seed(seed)
     net = make_value_net(kind)
     options = training_scenario_options(kind)
     t0 = time.perf_counter()
-    data = collect_il_data(n_episodes, scenario_options=options)
+    data = collect_il_data(il_episodes, scenario_options=options)
     collect_seconds = time.perf_counter() - t0
+    say(f"IL data: {len(data.states)} transitions from {il_episodes} ORCA episodes {data.outcomes} "
+        f"({collect_seconds:.0f} s)")
     t1 = time.perf_counter()
-    losses = fit_value_net(net, data.states, data.values, epochs=epochs, lr=lr, seed=seed)
-    record = {
-        "phase": "imitation learning", "demonstrator": "orca (safety_space 0.15, robot invisible)",
-        "scenario": "circle_crossing", "scenario_options": options, "split": "train", "cases": [0, n_episodes],
-        "epochs": epochs, "lr": lr,
-        "seed": seed, "transitions": len(data.states), "outcomes": data.outcomes,
-        "collect_seconds": round(collect_seconds, 2), "fit_seconds": round(time.perf_counter() - t1, 2),
-        "first_loss": losses[0] if losses else None, "final_loss": losses[-1] if losses else None,
-        "losses": [round(loss, 6) for loss in losses],
-        "torch_threads": torch.get_num_threads(),
-        "command": f"python -m solonav.baselines.crowdnav_rl {kind} --episodes {n_episodes} --epochs {epochs}",
+    losses = fit_value_net(net, data.states, data.values, epochs=il_epochs, lr=il_lr, seed=seed)
+    fit_seconds = time.perf_counter() - t1
+    say(f"IL fit: {il_epochs} epochs, MSE {losses[0]:.4f} -> {losses[-1]:.4f} ({fit_seconds:.0f} s)")
+    record: dict = {
+        "kind": kind, "seed": seed, "scenario": "circle_crossing", "scenario_options": options,
+        "world": "holonomic robot, invisible to the humans, ORCA humans (CrowdNav env.config)",
+        "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
+        "imitation_learning": {
+            "demonstrator": "orca (safety_space 0.15, robot invisible)", "split": "train",
+            "cases": [0, il_episodes], "epochs": il_epochs, "lr": il_lr, "transitions": len(data.states),
+            "outcomes": data.outcomes, "collect_seconds": round(collect_seconds, 2),
+            "fit_seconds": round(fit_seconds, 2), "losses": [round(loss, 6) for loss in losses]},
     }
+    command = (f"python -m solonav.baselines.crowdnav_rl {kind} --il-episodes {il_episodes} "
+               f"--il-epochs {il_epochs} --seed {seed}")
+    capacity = rl.capacity if rl is not None else RLConfig().capacity
+    memory = ReplayMemory(capacity)
+    if len(data.states):
+        memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
+    if rl is not None and rl.episodes > 0:
+        def progress(episode: int, result: dict) -> None:
+            say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
+                f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
+
+        run = train_rl(net, rl, start=il_episodes, memory=memory, seed=seed, scenario_options=options,
+                       lookahead=lookahead, progress=progress)
+        net.load_state_dict(run.pop("best_state"))
+        best = max(run["evaluations"], key=lambda e: (e["success"], -(e["time"] or math.inf)),
+                   default=None)
+        record["reinforcement_learning"] = {
+            **{k: v for k, v in run.items() if k != "losses"}, "config": rl.__dict__, "lookahead": lookahead,
+            "cases": [il_episodes, il_episodes + rl.episodes], "kept": best,
+            "losses_every_100": [round(float(np.mean(run["losses"][i:i + 100])), 6)
+                                 for i in range(0, len(run["losses"]), 100)]}
+        command += (f" --rl-episodes {rl.episodes} --epsilon-decay {rl.epsilon_decay:g} "
+                    f"--evaluation-interval {rl.evaluation_interval} --lookahead {lookahead}")
+    else:
+        command += " --rl-episodes 0"
+    record["command"] = command
     if out is not None:
         save_value_net(net, out, record)
-    return net, record
+    return net.eval(), record, memory
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     import argparse
 
-    parser = argparse.ArgumentParser(description="Imitation-learn a CrowdNav value network from ORCA episodes.")
+    parser = argparse.ArgumentParser(description="Train a CrowdNav value network: IL from ORCA, then RL.")
     parser.add_argument("kind", choices=["cadrl", "lstm_rl", "sarl"])
-    parser.add_argument("--episodes", type=int, default=300)
-    parser.add_argument("--epochs", type=int, default=50)
-    parser.add_argument("--lr", type=float, default=0.01)
+    parser.add_argument("--il-episodes", type=int, default=3000)
+    parser.add_argument("--il-epochs", type=int, default=50)
+    parser.add_argument("--il-lr", type=float, default=0.01)
+    parser.add_argument("--rl-episodes", type=int, default=10_000, help="0: imitation learning only")
+    parser.add_argument("--epsilon-decay", type=float, default=4000)
+    parser.add_argument("--evaluation-interval", type=int, default=1000)
+    parser.add_argument("--lookahead", choices=LOOKAHEADS, default="oracle",
+                        help="how RL's lookahead moves the humans (CrowdNav trained with the oracle)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
-    _, record = train_il(args.kind, args.out, args.episodes, args.epochs, args.lr, args.seed)
-    print(json.dumps(record, indent=2, sort_keys=True))
+    rl = RLConfig(episodes=args.rl_episodes, epsilon_decay=args.epsilon_decay,
+                  evaluation_interval=args.evaluation_interval)
+    _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
+                                  args.lookahead, args.seed, log=lambda m: print(m, flush=True))
+    summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}
+    summary["kept"] = record.get("reinforcement_learning", {}).get("kept")
+    print(json.dumps(summary, indent=2, sort_keys=True))
     return 0
 
 

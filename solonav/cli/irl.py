@@ -78,38 +78,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def evaluate_model(model_path: str, data: str, split: str = "test") -> dict:
-    """The model's ranking accuracy and per-move likelihood on a dataset split."""
-    import numpy as np
-
-    from solonav.demos.recording import DemoDataset
-    from solonav.demos.samples import load_samples
-    from solonav.features import FeatureStack, LocalGrid
-    from solonav.irl.medirl import SampleBatch, distinct_pairs
-    from solonav.irl.train import _evaluate, load_reward_model
-    from solonav.mdp import GridMDP
-
-    net, record = load_reward_model(model_path)
-    spec = record["feature_spec"]
-    stack = FeatureStack(LocalGrid(spec["rows"], spec["cols"], spec["resolution"]))
-    from solonav.features.stack import FeatureSpec
-
-    stack.spec.check_compatible(FeatureSpec.from_dict(spec), what=f"model {model_path}")
-    dataset = DemoDataset.open(data)
-    samples = load_samples(dataset, stack, splits=(split,))[split]
-    if not samples:
-        raise ConfigError(f"no {split} samples in {data}")
-    batch = SampleBatch.from_samples(samples)
-    gamma = (record.get("train_config") or {}).get("return_gamma", 0.95)
-    out = _evaluate(net, GridMDP(stack.grid.rows, stack.grid.cols), batch, distinct_pairs(batch.svcr.numpy()), gamma)
-    svcr = batch.svcr.numpy()
-    out.update(model=model_path, split=split, ranking=(record.get("train_config") or {}).get("ranking"),
-               mean_svcr=float(np.mean(svcr)), skipped_files=len(dataset.problems))
-    return out
-
-
 def cmd_eval_irl(args: argparse.Namespace) -> int:
-    out = evaluate_model(args.model, args.data, args.split)
+    from solonav.eval.ranking import evaluate_reward_model
+
+    out = evaluate_reward_model(args.model, args.data, (args.split,))
     if args.json:
         print(json.dumps(out, indent=2))
     else:

@@ -47,18 +47,25 @@ def _world_config(args: argparse.Namespace):
     return dataclasses.replace(config, robot=robot, humans=humans)
 
 
+VALUE_POLICIES = ("crowdnav-rl", "sarl", "lstm-rl", "cadrl")
+
+
 def _policy_options(args: argparse.Namespace) -> dict:
     options = {}
+    if getattr(args, "lookahead", None) is not None:
+        if args.policy not in VALUE_POLICIES:
+            raise ConfigError(f"--lookahead applies to the value-network policies only, not {args.policy!r}")
+        options["lookahead"] = args.lookahead
     if args.safety_space is not None:
         if args.policy != "orca":
             raise ConfigError(f"--safety-space applies to the orca policy only, not {args.policy!r}")
         options["safety_space"] = args.safety_space
     if getattr(args, "model", None) is not None:
-        if not (args.policy.startswith("solo") or args.policy == "crowdnav-rl"):
-            raise ConfigError(f"--model applies to the solo and crowdnav-rl policies only, not {args.policy!r}")
+        if not (args.policy.startswith("solo") or args.policy in VALUE_POLICIES):
+            raise ConfigError(f"--model applies to the solo and value-network policies only, not {args.policy!r}")
         if not Path(args.model).is_file():
             raise ConfigError(f"--model: no such file {args.model!r}")
-        options["weights" if args.policy == "crowdnav-rl" else "model"] = args.model
+        options["weights" if args.policy in VALUE_POLICIES else "model"] = args.model
     elif getattr(args, "policy", None) == "crowdnav-rl":
         raise ConfigError("--model is required for crowdnav-rl (a CADRL / LSTM-RL / SARL value network)")
     return options
@@ -86,7 +93,10 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--humans", type=int, default=None, help="number of humans (scenario default otherwise)")
     p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
     p.add_argument("--safety-space", type=float, default=None, help="ORCA robot safety space (m)")
-    p.add_argument("--model", default=None, help="reward model for the solo policies (default: the shipped one)")
+    p.add_argument("--model", default=None,
+                   help="reward model (solo policies) or value network (sarl, lstm-rl, cadrl; default: shipped)")
+    p.add_argument("--lookahead", choices=("cv", "oracle"), default=None,
+                   help="value networks: humans at constant velocity (default) or CrowdNav's simulator oracle")
     p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
     p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
     p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
@@ -322,7 +332,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     demos_cli.register(sub)
 
+    from solonav.cli.benchmark import register as register_benchmark
     from solonav.cli.predict import register as register_predict
+
+    register_benchmark(sub)
 
     register_predict(sub)
     return parser

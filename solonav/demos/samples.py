@@ -14,7 +14,8 @@ import numpy as np
 
 from solonav.demos.recording import EpisodeRecord
 from solonav.features import FeatureInput, FeatureStack, GridPose, LocalGrid
-from solonav.irl.svcr import SVCRConfig, sudden_changes, svcr
+from solonav.features.grid import grid_segments
+from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_changes, svcr
 from solonav.utils.validation import ConfigError, check_in
 
 
@@ -82,31 +83,22 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
         tracker_range = float(world.get("tracker", {}).get("range", 8.0))
     sudden = sudden_changes(record.human_vel[1:], dt, svcr_config, record.human_pos[1:], record.human_goal[1:])
     sudden = np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])  # index by frame; frame 0 at rest
-    n_frames = len(record.times)
     samples: list[DemoSample] = []
-    t0 = 0
-    while t0 < n_frames - 1:
+    segments = grid_segments(grid, record.robot_pos, record.robot_goal, record.robot_heading, frame)
+    counts = segment_sudden_counts(grid, segments, record.human_pos, sudden)
+    for segment, count in zip(segments, counts, strict=True):
+        t0, t_exit, pose = segment.start, segment.end, segment.pose
         pos = record.robot_pos[t0]
-        to_goal = record.robot_goal - pos
-        yaw = math.atan2(to_goal[1], to_goal[0]) if frame == "goal" else float(record.robot_heading[t0])
-        pose = GridPose(float(pos[0]), float(pos[1]), yaw)
-        cells_t = grid.world_to_cell(record.robot_pos[t0:], pose)
-        outside = np.flatnonzero(~grid.inside(cells_t))
-        t_exit = t0 + int(outside[0]) if len(outside) else n_frames - 1  # first frame outside, or the last one
         near = np.linalg.norm(record.human_pos[t0] - pos, axis=1) <= tracker_range
         inputs = FeatureInput(pose, float(record.robot_heading[t0]), record.robot_goal[None],
                               record.scan_ranges[t0], record.scan_angles, record.scan_range_max,
                               record.human_pos[t0][near], record.human_vel[t0][near])
         path = cells_along(grid, pose, record.robot_pos[t0:t_exit + 1], diagonals)
-        steps = np.arange(t0 + 1, t_exit + 1)
-        people_cells = grid.world_to_cell(record.human_pos[steps], pose)  # (K, N, 2)
-        count = int((sudden[steps] & grid.inside(people_cells)).sum())
         length = float(np.linalg.norm(np.diff(record.robot_pos[t0:t_exit + 1], axis=0), axis=1).sum())
         if len(path) >= min_cells:
             samples.append(DemoSample(stack.compute(inputs), np.array(path, dtype=np.int64),
-                                      svcr(count, length, svcr_config), count, length, record.episode_id,
+                                      svcr(count, length, svcr_config), int(count), length, record.episode_id,
                                       str(record.meta.get("demonstrator", {}).get("name", "?")), t0, t_exit))
-        t0 = max(t_exit, t0 + 1)
     return samples
 
 

@@ -13,6 +13,11 @@ Per episode (from its :class:`~solonav.sim.world.Trajectory`):
   change counts once (being inside at the start counts as one entry). The robot itself is left out of the
   density here: counted, it would shrink the circle from 1.53 m to 0.57 m exactly as the robot comes within
   2 m, so that a robot 2.0-2.13 m away would be "inside" and one 1.2-2.0 m away "outside".
+- sudden_changes: the paper's Algorithm 1 over the whole episode, the way the demonstrations are cut: the
+  robot's path is split into local-grid segments (:func:`solonav.features.grid.grid_segments`, the default 3 x 3
+  grid of 1 m cells facing the goal), and every sudden velocity change of a person inside the current segment's
+  grid counts (:mod:`solonav.irl.svcr`, default thresholds). SVCR over episodes is their sum over the total
+  path length, so a planner's closed-loop SVCR and the demonstrations' SVCR are measured alike.
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from solonav.features.grid import LocalGrid, grid_segments
+from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_changes
 from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
 from solonav.sim.world import Event, Trajectory
 
@@ -34,6 +41,7 @@ class EpisodeMetrics:
     discomfort_steps: int
     min_separation: float
     invasions: int
+    sudden_changes: int = 0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -56,17 +64,33 @@ def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarra
     return int(entries.sum())
 
 
+def episode_sudden_changes(traj: Trajectory, robot_goal: np.ndarray, grid: LocalGrid | None = None,
+                           config: SVCRConfig | None = None) -> int:
+    """People's sudden velocity changes inside the robot's successive local grids (see the module docstring)."""
+    if traj.human_pos.shape[1] == 0 or len(traj.times) < 3:
+        return 0
+    grid = grid or LocalGrid()
+    dt = float(traj.times[1] - traj.times[0])
+    # Frame 0 is at rest: the velocities start at frame 1, as the demonstrations' samples count them.
+    sudden = sudden_changes(traj.human_vel[1:], dt, config, traj.human_pos[1:], traj.human_goal[1:])
+    sudden = np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])
+    segments = grid_segments(grid, traj.robot_pos, robot_goal)
+    return int(segment_sudden_counts(grid, segments, traj.human_pos, sudden).sum())
+
+
 def episode_metrics(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
-                    social: SocialDistanceConfig | None = None) -> EpisodeMetrics:
-    """The per-episode figures of one finished trajectory."""
+                    social: SocialDistanceConfig | None = None, robot_goal: np.ndarray | None = None,
+                    ) -> EpisodeMetrics:
+    """The per-episode figures of one finished trajectory (sudden changes need the robot's goal)."""
     final = traj.events[-1] if traj.events else Event.NOTHING
     outcome = {Event.SUCCESS: "success", Event.COLLISION: "collision", Event.TIMEOUT: "timeout"}.get(final,
                                                                                                       "unfinished")
     path = float(np.sum(np.linalg.norm(np.diff(traj.robot_pos, axis=0), axis=1)))
     discomfort = sum(1 for e in traj.events if e is Event.DISCOMFORT)
     min_sep = float(traj.min_gaps.min()) if len(traj.min_gaps) and np.isfinite(traj.min_gaps).any() else np.inf
+    sudden = episode_sudden_changes(traj, robot_goal) if robot_goal is not None else 0
     return EpisodeMetrics(outcome, float(traj.times[-1]), len(traj.events), path, discomfort, min_sep,
-                          invasion_count(traj, robot_radius, human_radii, social))
+                          invasion_count(traj, robot_radius, human_radii, social), sudden)
 
 
 def aggregate(episodes: list[EpisodeMetrics]) -> dict:
@@ -75,7 +99,7 @@ def aggregate(episodes: list[EpisodeMetrics]) -> dict:
     success/collision/timeout rates are fractions of all episodes; nav_time and path_length are means over
     successful episodes (CrowdNav's convention for time); discomfort_freq is discomfort steps over all steps;
     min_separation is the mean over episodes of each episode's smallest gap; invasion_rate is all entries over
-    the robot's total path length in all episodes (per metre).
+    the robot's total path length in all episodes (per metre); svcr is all sudden changes over that length.
     """
     n = len(episodes)
     if n == 0:
@@ -95,4 +119,5 @@ def aggregate(episodes: list[EpisodeMetrics]) -> dict:
         "discomfort_freq": sum(e.discomfort_steps for e in episodes) / total_steps if total_steps else 0.0,
         "min_separation": float(np.mean(seps)) if seps else None,
         "invasion_rate": sum(e.invasions for e in episodes) / total_path if total_path > 0 else 0.0,
+        "svcr": sum(e.sudden_changes for e in episodes) / total_path if total_path > 0 else 0.0,
     }

@@ -1,4 +1,7 @@
-"""Headless figures of episodes: a static trajectory plot (the paper's Figure 5 style) and animations.
+"""Headless figures of episodes: static trajectory plots (the paper's Figure 5) and animations.
+
+:func:`draw_episode` draws one episode's trajectories onto given axes; :func:`plot_episode` (one episode) and
+:func:`plot_methods` (several methods on the same episode, one panel each) both use it.
 
 Everything draws on matplotlib :class:`~matplotlib.figure.Figure` objects with an explicit Agg canvas, never
 through ``pyplot``, so nothing depends on (or changes) the global backend and no window ever opens. Files are
@@ -14,11 +17,13 @@ from __future__ import annotations
 
 import contextlib
 import os
+from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib as mpl
 import numpy as np
 from matplotlib import animation
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
@@ -41,44 +46,57 @@ from solonav.sim.world import Trajectory
 from solonav.utils.io import atomic_path
 from solonav.utils.validation import ConfigError, check_positive
 
+Limits = tuple[float, float, float, float]
+
+MAX_COLUMNS = 4  # panels per row in plot_methods
+
 
 def _time_label(t: float) -> str:
     return f"{t:.4g}"
 
 
-def plot_episode(traj: Trajectory, scene: Scene, path: str | os.PathLike, *, robot_radius: float = 0.3,
-                 title: str | None = None, time_marks: float = 4.0, dpi: float = 120) -> Path:
-    """Plot an episode's trajectories (the paper's Figure 5 style) and write it atomically to ``path``.
-
-    The robot's path is green and each person's has its own colour; discs show everyone every ``time_marks``
-    seconds (and at the end), labelled with the time; the robot's start is a green square and its goal a
-    yellow star, the people's goals crosses in their colours; static obstacles are grey. The file format comes
-    from the suffix of ``path`` (PNG without one).
-    """
-    check_positive("time_marks", time_marks)
+def _check_trajectory(traj: Trajectory, scene: Scene, field: str = "trajectory") -> int:
+    """The trajectory's number of humans, or a ConfigError unless it is the scene's."""
     n = traj.human_pos.shape[1]
     if n != scene.n_humans:
-        raise ConfigError(f"trajectory has {n} humans but the scene {scene.n_humans}")
-    fig = Figure(figsize=(7.5, 6.5), dpi=dpi)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    colors = human_colors(n)
-    draw_obstacles(ax, scene.obstacles)
-    ax.plot(traj.robot_pos[:, 0], traj.robot_pos[:, 1], color=ROBOT_COLOR, linewidth=2.0, zorder=3, label="robot")
-    for i in range(n):
-        ax.plot(traj.human_pos[:, i, 0], traj.human_pos[:, i, 1], color=colors[i], linewidth=1.2, zorder=2,
-                label=f"human {i + 1}")
-    # Discs every time_marks seconds, and at the last recorded time.
-    times = np.asarray(traj.times, float)
+        raise ConfigError(f"{field} has {n} humans but the scene {scene.n_humans}")
+    return n
+
+
+def _mark_indices(times: np.ndarray, time_marks: float) -> list[int]:
+    """Rows nearest each multiple of ``time_marks`` seconds (within half a step), and the last row."""
     dt = float(np.median(np.diff(times))) if len(times) > 1 else 1.0
-    marks = []
+    marks: list[int] = []
     for t_mark in np.arange(0.0, times[-1] + 1e-9, time_marks):
         k = int(np.argmin(np.abs(times - t_mark)))
         if abs(times[k] - t_mark) <= dt / 2 + 1e-9 and k not in marks:
             marks.append(k)
     if len(times) - 1 not in marks:
         marks.append(len(times) - 1)
-    for k in marks:
+    return marks
+
+
+def draw_episode(ax: Axes, traj: Trajectory, scene: Scene, *, robot_radius: float = 0.3, time_marks: float = 4.0,
+                 limits: Limits | None = None, title: str | None = None, xlabel: bool = True,
+                 ylabel: bool = True) -> None:
+    """Draw an episode's trajectories (the paper's Figure 5 style) onto ``ax``.
+
+    The robot's path is green and each person's has its own colour; discs show everyone every ``time_marks``
+    seconds (and at the end), labelled with the time; the robot's start is a green square and its goal a
+    yellow star, the people's goals crosses in their colours; static obstacles are grey. ``limits``
+    (xmin, xmax, ymin, ymax) default to :func:`episode_limits` of this episode. Every element is labelled, so
+    ``ax.get_legend_handles_labels()`` gives the legend; none is drawn here.
+    """
+    check_positive("time_marks", time_marks)
+    n = _check_trajectory(traj, scene)
+    colors = human_colors(n)
+    draw_obstacles(ax, scene.obstacles)
+    ax.plot(traj.robot_pos[:, 0], traj.robot_pos[:, 1], color=ROBOT_COLOR, linewidth=2.0, zorder=3, label="robot")
+    for i in range(n):
+        ax.plot(traj.human_pos[:, i, 0], traj.human_pos[:, i, 1], color=colors[i], linewidth=1.2, zorder=2,
+                label=f"human {i + 1}")
+    times = np.asarray(traj.times, float)
+    for k in _mark_indices(times, time_marks):
         label = _time_label(times[k])
         for i in range(n):
             p = traj.human_pos[k, i]
@@ -95,20 +113,93 @@ def plot_episode(traj: Trajectory, scene: Scene, path: str | os.PathLike, *, rob
     for i in range(n):
         goals = np.unique(np.round(traj.human_goal[:, i], 6), axis=0)
         ax.plot(goals[:, 0], goals[:, 1], marker="x", markersize=7, color=colors[i], linestyle="none", zorder=7)
-    xmin, xmax, ymin, ymax = episode_limits(traj, scene, robot_radius)
+    xmin, xmax, ymin, ymax = limits if limits is not None else episode_limits(traj, scene, robot_radius)
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    if xlabel:
+        ax.set_xlabel("x (m)")
+    if ylabel:
+        ax.set_ylabel("y (m)")
     if title:
         ax.set_title(title)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
+
+
+def _save(fig: Figure, path: str | os.PathLike) -> Path:
+    """Write ``fig`` atomically to ``path``, in the format of its suffix (PNG without one)."""
     target = Path(path)
     fmt = target.suffix.lstrip(".").lower() or "png"
     with atomic_path(target) as tmp:
         fig.savefig(tmp, format=fmt, bbox_inches="tight")
     return target
+
+
+def plot_episode(traj: Trajectory, scene: Scene, path: str | os.PathLike, *, robot_radius: float = 0.3,
+                 title: str | None = None, time_marks: float = 4.0, dpi: float = 120) -> Path:
+    """Plot an episode's trajectories (:func:`draw_episode`) with a legend and write it atomically to ``path``.
+
+    The file format comes from the suffix of ``path`` (PNG without one).
+    """
+    fig = Figure(figsize=(7.5, 6.5), dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    draw_episode(ax, traj, scene, robot_radius=robot_radius, time_marks=time_marks, title=title)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
+    return _save(fig, path)
+
+
+def _outcome(traj: Trajectory) -> str:
+    final = traj.events[-1] if traj.events else None
+    return final.value if final is not None and final.terminal else "unfinished"
+
+
+def methods_figure(trajectories: Mapping[str, Trajectory], scene: Scene, *,
+                   outcomes: Mapping[str, str] | None = None, robot_radius: float = 0.3, time_marks: float = 4.0,
+                   title: str | None = None, dpi: float = 120) -> Figure:
+    """The figure of :func:`plot_methods`, not written anywhere (its axes are ``fig.axes``, one per method)."""
+    if len(trajectories) == 0:
+        raise ConfigError(f"trajectories must hold at least one method, got {dict(trajectories)!r}")
+    check_positive("time_marks", time_marks)
+    for name, traj in trajectories.items():
+        _check_trajectory(traj, scene, f"trajectories[{name!r}]")
+    outcomes = dict(outcomes or {})
+    unknown = sorted(set(outcomes) - set(trajectories))
+    if unknown:
+        raise ConfigError(f"outcomes names methods without a trajectory: {unknown!r}")
+    boxes = np.array([episode_limits(traj, scene, robot_radius) for traj in trajectories.values()])
+    limits = (float(boxes[:, 0].min()), float(boxes[:, 1].max()), float(boxes[:, 2].min()), float(boxes[:, 3].max()))
+    ncols = min(MAX_COLUMNS, len(trajectories))
+    nrows = -(-len(trajectories) // ncols)
+    fig = Figure(figsize=(4.2 * ncols, 4.2 * nrows + (0.4 if title else 0.0)), dpi=dpi)
+    FigureCanvasAgg(fig)
+    for k, (name, traj) in enumerate(trajectories.items()):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        outcome = outcomes.get(name) or _outcome(traj)
+        draw_episode(ax, traj, scene, robot_radius=robot_radius, time_marks=time_marks, limits=limits,
+                     title=f"{name}: {outcome}, {float(traj.times[-1]):.1f} s",
+                     xlabel=k + ncols >= len(trajectories), ylabel=k % ncols == 0)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()  # before the legend, which sits outside the panels (bbox_inches="tight" keeps it)
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, fig.axes[0].get_position().y1),
+               fontsize=8, borderaxespad=0.0)
+    return fig
+
+
+def plot_methods(trajectories: Mapping[str, Trajectory], scene: Scene, path: str | os.PathLike, *,
+                 outcomes: Mapping[str, str] | None = None, robot_radius: float = 0.3, time_marks: float = 4.0,
+                 title: str | None = None, dpi: float = 120) -> Path:
+    """Plot several methods' trajectories on the same episode (the paper's Figure 5) atomically to ``path``.
+
+    One panel per method, in the mapping's order, at most four to a row, all with the same axis limits (holding
+    every trajectory); each panel is drawn by :func:`draw_episode` and titled with the method's name, outcome
+    and time, e.g. "SARL: success, 10.5 s". ``outcomes`` overrides a method's outcome (by default the
+    trajectory's final event). One legend serves all panels. The format comes from the suffix of ``path``.
+    """
+    fig = methods_figure(trajectories, scene, outcomes=outcomes, robot_radius=robot_radius,
+                         time_marks=time_marks, title=title, dpi=dpi)
+    return _save(fig, path)
 
 
 def _ffmpeg_available() -> bool:
@@ -160,11 +251,14 @@ __all__ = [
     "FrameDrawer",
     "FrameState",
     "animate_episode",
+    "draw_episode",
     "draw_obstacles",
     "episode_limits",
     "figure_to_array",
     "human_colors",
+    "methods_figure",
     "new_figure",
     "plot_episode",
+    "plot_methods",
     "render_frame",
 ]

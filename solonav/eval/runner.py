@@ -41,6 +41,9 @@ def run_episode(world: World, policy: RobotPolicy, spec: EpisodeSpec, *, known_m
                 keep_trajectory: bool = False) -> EpisodeResult:
     """Reset ``world`` to the case ``spec``, drive ``policy`` until the episode ends, and measure it."""
     scene = make_scene(spec.scenario, spec.split, spec.index, **dict(spec.options))
+    bind_world = getattr(policy, "bind_world", None)  # privileged policies (CrowdNav's oracle lookahead)
+    if bind_world is not None:
+        bind_world(world)
     observation = world.reset(scene)
     policy.reset(world.episode_info(known_map))
     plan_seconds = 0.0
@@ -54,7 +57,7 @@ def run_episode(world: World, policy: RobotPolicy, spec: EpisodeSpec, *, known_m
         observation, done = result.observation, result.done
         steps += 1
     traj = world.trajectory()
-    metrics = episode_metrics(traj, world.robot_config.radius, world.human_radius)
+    metrics = episode_metrics(traj, world.robot_config.radius, world.human_radius, robot_goal=world.robot_goal)
     return EpisodeResult(spec, metrics, plan_seconds / max(steps, 1), traj if keep_trajectory else None)
 
 

@@ -120,6 +120,43 @@ class LocalGrid:
         return cells[..., 0] * self.cols + cells[..., 1]
 
 
+@dataclass(frozen=True)
+class GridSegment:
+    """The stretch of a path spent in one grid: placed at frame ``start``, left (or the path ended) at ``end``."""
+
+    start: int
+    end: int
+    pose: GridPose
+
+
+def grid_segments(grid: LocalGrid, robot_pos: np.ndarray, goal: np.ndarray, headings: np.ndarray | None = None,
+                  frame: str = "goal") -> list[GridSegment]:
+    """Cut a robot path ``(T, 2)`` into grid segments, the paper's way.
+
+    A grid is placed at the robot (facing the ``goal``, or its heading with ``frame="heading"``); the segment
+    lasts until the first frame the robot is outside it (or the last frame), where the next grid is placed.
+    """
+    if frame not in ("goal", "heading"):
+        raise ConfigError(f"frame must be 'goal' or 'heading', got {frame!r}")
+    if frame == "heading" and headings is None:
+        raise ConfigError("frame='heading' needs the robot's headings")
+    robot_pos = np.asarray(robot_pos, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    n_frames = len(robot_pos)
+    segments: list[GridSegment] = []
+    t0 = 0
+    while t0 < n_frames - 1:
+        pos = robot_pos[t0]
+        to_goal = goal - pos
+        yaw = math.atan2(to_goal[1], to_goal[0]) if frame == "goal" else float(headings[t0])
+        pose = GridPose(float(pos[0]), float(pos[1]), yaw)
+        outside = np.flatnonzero(~grid.inside(grid.world_to_cell(robot_pos[t0:], pose)))
+        t_exit = t0 + int(outside[0]) if len(outside) else n_frames - 1
+        segments.append(GridSegment(t0, t_exit, pose))
+        t0 = max(t_exit, t0 + 1)
+    return segments
+
+
 @lru_cache(maxsize=64)
 def _cell_centers(rows: int, cols: int, resolution: float) -> np.ndarray:
     i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solonav.features.grid import GridSegment, LocalGrid
 from solonav.utils.validation import check_positive
 
 
@@ -79,3 +80,17 @@ def svcr(count: int | float, path_length: float, config: SVCRConfig | None = Non
     """The rate: sudden changes per metre of robot path (path length floored at ``min_length``)."""
     config = config or SVCRConfig()
     return float(count) / max(float(path_length), config.min_length)
+
+
+def segment_sudden_counts(grid: LocalGrid, segments: list[GridSegment], human_pos: np.ndarray,
+                          sudden: np.ndarray) -> np.ndarray:
+    """Sudden changes inside each segment's grid: frames ``start + 1 .. end``, people in the grid at the time.
+
+    ``human_pos`` ``(T, N, 2)`` and ``sudden`` ``(T, N)`` (from :func:`sudden_changes`, indexed by frame).
+    """
+    counts = np.zeros(len(segments), dtype=np.int64)
+    for k, segment in enumerate(segments):
+        steps = np.arange(segment.start + 1, segment.end + 1)
+        cells = grid.world_to_cell(human_pos[steps], segment.pose)
+        counts[k] = int((sudden[steps] & grid.inside(cells)).sum())
+    return counts

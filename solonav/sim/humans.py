@@ -60,6 +60,10 @@ class ORCAHumans:
             out[i] = planner.velocity(pos[i], vel[i], goals[i], other_pos, other_vel)
         return out
 
+    def peek_velocities(self, world: World) -> np.ndarray:
+        """The same as :meth:`velocities`: each call sets every agent's state afresh, so it changes nothing."""
+        return self.velocities(world)
+
 
 def make_human_policy(name: str, **options) -> HumanPolicy:
     """A crowd model by name: ``orca`` or ``social_force``."""

@@ -54,6 +54,7 @@ gives any member a new goal (on arrival), the whole group takes it.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 from dataclasses import dataclass
@@ -442,6 +443,10 @@ class SocialForceHumans:
         return list(self._queue)
 
     # --- one world step ---------------------------------------------------------------------------------
+    def peek_velocities(self, world: World) -> np.ndarray:
+        """:meth:`velocities` on a copy, leaving this crowd's carried-over state as it was."""
+        return copy.deepcopy(self).velocities(world)
+
     def velocities(self, world: World) -> np.ndarray:
         """The mean velocity of every human over the coming step (N, 2), from the state at the current time."""
         n = len(world.human_pos)

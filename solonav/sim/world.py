@@ -236,6 +236,22 @@ class World:
     def observe(self) -> Observation:
         return Observation(self)
 
+    def peek_human_velocities(self) -> np.ndarray:
+        """The velocities the humans will take over the coming step, without moving anyone, ``(N, 2)``.
+
+        This is CrowdNav's ``query_env`` oracle (its ``onestep_lookahead``): the humans react to the robot's
+        current state, so the answer is the same whatever the robot does next. A real robot cannot know it; only
+        baselines that reproduce CrowdNav's setting use it.
+        """
+        if self.scene is None:
+            raise RuntimeError("World.peek_human_velocities called before World.reset")
+        if not len(self.human_pos):
+            return np.zeros((0, 2))
+        peek = getattr(self.human_policy, "peek_velocities", None)
+        if peek is None:
+            raise NotImplementedError(f"{type(self.human_policy).__name__} cannot be queried ahead of a step")
+        return np.asarray(peek(self), dtype=float)
+
     def _record(self) -> None:
         self._frames.append((self.time, self.robot_pos.copy(), self.robot_vel.copy(), self.robot_heading,
                              self.human_pos.copy(), self.human_vel.copy(), self.human_goal.copy()))

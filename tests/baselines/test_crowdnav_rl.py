@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections import deque
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,16 +13,20 @@ from torch import nn
 
 from solonav.baselines.crowdnav_rl import (
     COLLISION_PENALTY,
+    ReplayMemory,
+    RLConfig,
     ValueNetworkPolicy,
     action_space,
     collect_il_data,
     discounted_values,
     fit_value_net,
+    il_world_config,
     joint_state,
     load_value_net,
     lookahead_reward,
     main,
     rotate,
+    sarl_policy,
     save_value_net,
     step_reward,
     train_rl,
@@ -33,7 +36,9 @@ from solonav.baselines.crowdnav_rl import (
 from solonav.baselines.value_nets import CADRLNet, LSTMRLNet, SARLNet, make_value_net
 from solonav.sim.policy import RobotPolicy
 from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
-from solonav.sim.world import EpisodeInfo, Event, HumanStates, RobotState
+from solonav.sim.scenarios import make_scene
+from solonav.sim.world import EpisodeInfo, Event, HumanStates, RobotState, World
+from solonav.utils.validation import ConfigError
 
 torch.set_num_threads(1)
 E = math.e
@@ -240,12 +245,66 @@ def test_rl_smoke(tmp_path):
     net = make_value_net("cadrl")
     data = collect_il_data(2)
     fit_value_net(net, data.states, data.values, epochs=1)
-    memory = deque(zip(data.states, data.values, strict=True), maxlen=10_000)  # CrowdNav keeps the IL memory
+    memory = ReplayMemory(10_000)
+    memory.push(data.states, data.values)  # CrowdNav keeps the IL memory
     before = len(memory)
-    record = train_rl(net, episodes=3, train_batches=2, batch_size=10, target_update_interval=1, memory=memory)
+    rl = RLConfig(episodes=3, train_batches=2, batch_size=10, target_update_interval=1, evaluation_interval=2,
+                  validation_cases=2)
+    record = train_rl(net, rl, memory=memory)
     assert record["episodes"] == 3 and sum(record["outcomes"].values()) == 3
     assert len(record["losses"]) == 3 and all(np.isfinite(record["losses"]))
     assert record["memory"] == len(memory) >= before
+    assert [e["episode"] for e in record["evaluations"]] == [2, 3]  # every 2 episodes and at the end
+    assert all(e["success"] + e["collision"] + e["timeout"] == pytest.approx(1.0) for e in record["evaluations"])
+    assert set(record["best_state"]) == set(net.state_dict())
+
+
+def test_replay_memory_is_a_ring_buffer():
+    memory = ReplayMemory(5)
+    states = torch.arange(7 * 2 * 13, dtype=torch.float32).reshape(7, 2, 13)
+    memory.push(states[:3], torch.arange(3.0))
+    assert len(memory) == 3
+    memory.push(states[3:], torch.arange(3.0, 7.0))  # 7 pushed into 5 places: the two oldest are gone
+    assert len(memory) == 5
+    assert sorted(memory.values.tolist()) == [2.0, 3.0, 4.0, 5.0, 6.0]
+    for value, state in zip(memory.values.tolist(), memory.states, strict=True):
+        torch.testing.assert_close(state, states[int(value)])  # each state kept with its own target
+    batch_states, batch_values = memory.sample(64, torch.Generator().manual_seed(0))
+    assert batch_states.shape == (64, 2, 13) and set(batch_values.tolist()) <= {2.0, 3.0, 4.0, 5.0, 6.0}
+    with pytest.raises(ValueError, match="shape"):
+        memory.push(torch.zeros(1, 3, 13), torch.zeros(1))
+    with pytest.raises(ValueError, match="empty"):
+        ReplayMemory(3).sample(1, torch.Generator())
+
+
+def test_oracle_lookahead_sees_where_the_humans_go():
+    """The oracle's next human positions are the simulator's; constant velocity differs when people turn."""
+    world = World(il_world_config())
+    net = make_value_net("sarl").eval()
+    oracle = ValueNetworkPolicy(net, lookahead="oracle")
+    cv = ValueNetworkPolicy(net, lookahead="cv")
+    with pytest.raises(RuntimeError, match="bind_world"):
+        oracle.reset(world.episode_info())
+    oracle.bind_world(world)
+    observation = world.reset(make_scene("circle_crossing", "test", 0))
+    oracle.reset(world.episode_info())
+    cv.reset(world.episode_info())
+    # At rest, constant velocity predicts nobody moves; the humans do start walking.
+    differs = not torch.allclose(oracle.action_values(observation), cv.action_values(observation))
+    before = observation.humans.positions.copy()
+    peeked = world.peek_human_velocities()
+    result = world.step(oracle.act(observation))
+    np.testing.assert_allclose(result.observation.humans.positions, before + peeked * world.time_step)
+    assert differs
+    assert oracle.name == "sarl-oracle" and cv.name == "sarl"
+
+
+def test_value_policy_refuses_a_network_of_another_kind(tmp_path):
+    path = save_value_net(make_value_net("cadrl"), tmp_path / "net.pt")
+    with pytest.raises(ConfigError, match="cadrl network, not sarl"):
+        sarl_policy(weights=path)
+    with pytest.raises(ConfigError, match="lookahead"):
+        ValueNetworkPolicy(make_value_net("sarl"), lookahead="psychic")
 
 
 def test_save_load_round_trip(tmp_path):
@@ -263,10 +322,15 @@ def test_save_load_round_trip(tmp_path):
 
 def test_train_command_and_policy_from_weights(tmp_path, capsys):
     out = tmp_path / "sarl.pt"
-    assert main(["sarl", "--episodes", "2", "--epochs", "2", "--out", str(out)]) == 0
+    assert main(["sarl", "--il-episodes", "2", "--il-epochs", "2", "--rl-episodes", "2",
+                 "--evaluation-interval", "1", "--out", str(out)]) == 0
     record = json.loads(out.with_suffix(".json").read_text())
-    assert record["kind"] == "sarl" and record["cases"] == [0, 2] and len(record["outcomes"]) >= 1
-    assert "final_loss" in json.loads(capsys.readouterr().out)
+    il, rl = record["imitation_learning"], record["reinforcement_learning"]
+    assert record["kind"] == "sarl" and il["cases"] == [0, 2] and len(il["outcomes"]) >= 1
+    assert rl["cases"] == [2, 4] and rl["lookahead"] == "oracle" and len(rl["evaluations"]) == 2
+    assert rl["kept"] in rl["evaluations"] and "--rl-episodes 2" in record["command"]
+    printed = capsys.readouterr().out
+    assert "IL fit" in printed and "RL episode 2/2" in printed and '"kept"' in printed
     assert training_scenario_options("sarl") == {} and training_scenario_options("cadrl") == {"human_num": 1}
     policy = value_network_policy(out)
     assert isinstance(policy, RobotPolicy) and policy.name == "sarl"

@@ -9,8 +9,20 @@ from matplotlib.figure import Figure
 from PIL import Image, ImageSequence
 
 from solonav.baselines.orca import ORCARobot
+from solonav.baselines.straight import StraightToGoal
 from solonav.eval import plots
-from solonav.eval.plots import FrameState, animate_episode, figure_to_array, new_figure, plot_episode, render_frame
+from solonav.eval.plots import (
+    FrameState,
+    animate_episode,
+    draw_episode,
+    episode_limits,
+    figure_to_array,
+    methods_figure,
+    new_figure,
+    plot_episode,
+    plot_methods,
+    render_frame,
+)
 from solonav.eval.runner import EpisodeSpec, run_episode
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
 from solonav.sim.scenarios import make_scene
@@ -113,3 +125,95 @@ def test_render_frame_draws_on_given_axes(episode):
     assert not np.array_equal(first, figure_to_array(fig))
     with pytest.raises(ConfigError, match="humans"):
         drawer.update(FrameState(0.0, np.zeros(2), np.zeros(2), 0.0, np.zeros((2, 2)), np.zeros((2, 2))))
+
+
+@pytest.fixture(scope="module")
+def methods(episode):
+    traj, scene = episode
+    straight = run_episode(World(), StraightToGoal(), EpisodeSpec("circle_crossing", "test", 0), keep_trajectory=True)
+    return {"ORCA": traj, "Straight": straight.trajectory}, scene
+
+
+def _png_size(path):
+    with Image.open(path) as im:
+        assert im.format == "PNG"
+        im.verify()
+        return im.size
+
+
+def test_plot_methods_writes_one_panel_per_method(methods, tmp_path):
+    trajs, scene = methods
+    three = {**trajs, "ORCA again": trajs["ORCA"]}
+    one = plot_methods({"ORCA": trajs["ORCA"]}, scene, tmp_path / "one.png", dpi=40)
+    out = plot_methods(three, scene, tmp_path / "three.png", title="test case 0", dpi=40)
+    assert out == tmp_path / "three.png"
+    (w1, h1), (w3, h3) = _png_size(one), _png_size(out)
+    assert w3 > 2 * w1 and abs(h3 - h1) < 0.3 * h1  # one row of three panels
+    five = {f"m{k}": trajs["Straight"] for k in range(5)}
+    w5, h5 = _png_size(plot_methods(five, scene, tmp_path / "five.png", dpi=40))
+    assert h5 > 1.6 * h1 and w5 > w3  # four columns, two rows
+    assert _only(tmp_path) == ["five.png", "one.png", "three.png"]
+
+
+def _outcome_of(traj):
+    return traj.events[-1].value
+
+
+def test_methods_figure_shares_limits_and_titles_outcomes(methods):
+    trajs, scene = methods
+    fig = methods_figure({**trajs, "SARL": trajs["ORCA"]}, scene, outcomes={"SARL": "success"}, dpi=40)
+    assert len(fig.axes) == 3
+    limits = {(ax.get_xlim(), ax.get_ylim()) for ax in fig.axes}
+    assert len(limits) == 1
+    (xmin, xmax), (ymin, ymax) = limits.pop()
+    for traj in trajs.values():  # the limits hold every method's episode
+        exmin, exmax, eymin, eymax = episode_limits(traj, scene)
+        assert xmin <= exmin and exmax <= xmax and ymin <= eymin and eymax <= ymax
+    end = {name: float(traj.times[-1]) for name, traj in trajs.items()}
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles[0] == f"ORCA: {_outcome_of(trajs['ORCA'])}, {end['ORCA']:.1f} s"
+    assert titles[1].startswith("Straight: ") and titles[1].endswith(f", {end['Straight']:.1f} s")
+    assert titles[2] == f"SARL: success, {end['ORCA']:.1f} s"
+    assert len(fig.legends) == 1  # one legend for all panels
+
+
+def test_draw_episode_on_given_axes_uses_the_limits(episode):
+    traj, scene = episode
+    fig, ax = new_figure(200, 200, dpi=40)
+    draw_episode(ax, traj, scene, limits=(-10.0, 10.0, -8.0, 8.0), title="x")
+    assert ax.get_xlim() == (-10.0, 10.0) and ax.get_ylim() == (-8.0, 8.0) and ax.get_title() == "x"
+    assert "robot" in ax.get_legend_handles_labels()[1] and ax.get_legend() is None
+
+
+def test_plot_methods_rejects_bad_input(methods, tmp_path):
+    trajs, scene = methods
+    target = tmp_path / "m.png"
+    with pytest.raises(ConfigError, match=r"trajectories.*\{\}"):
+        plot_methods({}, scene, target)
+    with pytest.raises(ConfigError, match=r"time_marks.*-1"):
+        plot_methods(trajs, scene, target, time_marks=-1)
+    with pytest.raises(ConfigError, match=r"time_marks.*0"):
+        plot_methods(trajs, scene, target, time_marks=0)
+    other = make_scene("circle_crossing", "test", 0, human_num=scene.n_humans + 1)
+    with pytest.raises(ConfigError, match=rf"trajectories\['ORCA'\] has {scene.n_humans} humans"):
+        plot_methods(trajs, other, target)
+    with pytest.raises(ConfigError, match=r"outcomes.*'SARL'"):
+        plot_methods(trajs, scene, target, outcomes={"SARL": "success"})
+    assert _only(tmp_path) == []
+
+
+def test_failed_methods_write_keeps_the_previous_file(methods, tmp_path, monkeypatch):
+    trajs, scene = methods
+    target = tmp_path / "m.png"
+    target.write_bytes(b"old")
+    original = Figure.savefig
+
+    def broken(self, fname, **kwargs):
+        original(self, fname, **kwargs)
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Figure, "savefig", broken)
+    with pytest.raises(OSError, match="disk full"):
+        plot_methods(trajs, scene, target, dpi=40)
+    assert target.read_bytes() == b"old"
+    assert _only(tmp_path) == ["m.png"]

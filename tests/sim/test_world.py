@@ -187,3 +187,24 @@ def test_world_config_errors_name_the_field(field, kwargs):
 def test_robot_config_errors_name_the_field(field, kwargs):
     with pytest.raises(ConfigError, match=field):
         RobotConfig(**kwargs)
+
+
+@pytest.mark.parametrize("crowd", ["orca", "social_force"])
+def test_peeking_at_the_humans_changes_nothing(crowd):
+    """CrowdNav's query_env oracle: the peeked velocities are the ones the step then uses, and peeking every
+    step leaves the episode exactly as it was."""
+    from solonav.sim.world import HumanConfig
+
+    def run(peek: bool):
+        world = World(WorldConfig(humans=HumanConfig(policy=crowd)))
+        world.reset(make_scene("circle_crossing", "test", 7))
+        for _ in range(30):
+            peeked = world.peek_human_velocities() if peek else None
+            if world.step(ActionXY(0.2, 0.6)).done:
+                break
+            if peek:
+                np.testing.assert_array_equal(peeked, world.human_vel)
+        return world.trajectory()
+
+    a, b = run(False), run(True)
+    np.testing.assert_array_equal(a.human_pos, b.human_pos)

@@ -1,0 +1,475 @@
+"""The paper's benchmark: every method on the same CrowdNav cases and seeds, Tables II and III and Figure 5.
+
+A *group* is one (scenario, setting, method): its episodes go to ``<out>/episodes/<scenario>__<setting>__<method>
+.jsonl``, one JSON line per finished episode, appended as it finishes (the first line is a header saying what
+produced the file). An interrupted run keeps what it finished; running the same command again only runs the
+missing episodes. A file whose header does not match the current method (other options, other model weights)
+is refused by name, so stale results never mix with new ones.
+
+Episodes run in worker processes (:func:`solonav.eval.runner.iter_episodes`) or, with ``ray_address``, as Ray
+tasks on a local or remote Ray cluster (the optional ``[distributed]`` extra); the numbers do not depend on the
+executor, because each episode is fully determined by its case and the method.
+
+Settings are CrowdNav's: ``invisible`` (the humans ignore the robot; ORCA's safety space 0) and ``visible``
+(they react to it; ORCA's safety space 0.15). Rates carry 95 % Wilson intervals.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from solonav.eval.metrics import EpisodeMetrics, aggregate
+from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
+from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, run_episode
+from solonav.utils.io import atomic_write_text
+from solonav.utils.validation import ConfigError, check_in
+
+SETTINGS = ("visible", "invisible")
+SCENARIOS = ("circle_crossing", "square_crossing")
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Method:
+    """A benchmarked method: a display name, a ``solonav.policies`` name, its options, its weights file."""
+
+    key: str
+    label: str
+    policy: str
+    options: tuple = ()
+    weights: str | None = None  # a file whose digest goes into the results header
+    per_setting: tuple = ()  # (setting, ((option, value), ...)) extra options
+
+    def options_for(self, setting: str) -> dict:
+        extra = dict(dict(self.per_setting).get(setting, ()))
+        return {**dict(self.options), **extra}
+
+
+def _models_dir() -> Path:
+    return Path(__file__).resolve().parent.parent / "data" / "models"
+
+
+def default_methods() -> dict[str, Method]:
+    """Every method of the paper's comparison, plus the oracle-lookahead variants CrowdNav reported."""
+    models = _models_dir()
+    methods = [
+        Method("solo", "SoLo T-DIRL", "solo", weights=str(models / "solo_tdirl.pt")),
+        Method("solo-dirl", "SoLo DIRL", "solo-dirl", weights=str(models / "solo_dirl.pt")),
+        Method("sarl", "SARL", "sarl", weights=str(models / "baselines" / "sarl.pt")),
+        Method("lstm-rl", "LSTM-RL", "lstm-rl", weights=str(models / "baselines" / "lstm_rl.pt")),
+        Method("cadrl", "CADRL", "cadrl", weights=str(models / "baselines" / "cadrl.pt")),
+        Method("sarl-oracle", "SARL (oracle)", "sarl", (("lookahead", "oracle"),),
+               str(models / "baselines" / "sarl.pt")),
+        Method("lstm-rl-oracle", "LSTM-RL (oracle)", "lstm-rl", (("lookahead", "oracle"),),
+               str(models / "baselines" / "lstm_rl.pt")),
+        Method("cadrl-oracle", "CADRL (oracle)", "cadrl", (("lookahead", "oracle"),),
+               str(models / "baselines" / "cadrl.pt")),
+        Method("orca", "ORCA", "orca", per_setting=(("visible", (("safety_space", 0.15),)),
+                                                     ("invisible", (("safety_space", 0.0),)))),
+        Method("social-force", "Social force", "social-force"),
+    ]
+    return {m.key: m for m in methods}
+
+
+# --- statistics -------------------------------------------------------------------------------------------------
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval of a binomial rate (95 % by default); (0, 1) for ``n == 0``."""
+    if n <= 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+# --- results files ----------------------------------------------------------------------------------------------
+def file_digest(path: str | os.PathLike | None) -> str | None:
+    if path is None:
+        return None
+    p = Path(path)
+    if not p.is_file():
+        return None
+    return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+
+
+@dataclass
+class GroupFile:
+    """One group's JSON-lines results file: a header line, then one line per episode."""
+
+    path: Path
+    header: dict
+    episodes: dict[int, dict] = field(default_factory=dict)
+
+    @classmethod
+    def open(cls, path: Path, header: dict) -> GroupFile:
+        """Read what an earlier run finished (dropping a torn last line); refuse a file of another method."""
+        group = cls(path, header)
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(path, json.dumps({"header": header}) + "\n")
+            return group
+        good = 0
+        with path.open("rb") as f:
+            data = f.read()
+        lines = data.split(b"\n")
+        for number, raw in enumerate(lines):
+            if not raw.strip():
+                continue
+            try:
+                row = json.loads(raw)
+            except json.JSONDecodeError:
+                if number >= len(lines) - 2:  # a line torn by a kill: forget it
+                    break
+                raise ConfigError(f"{path}: line {number + 1} is not JSON; delete the file to rerun "
+                                  "the group") from None
+            if number == 0:
+                if row.get("header") != header:
+                    raise ConfigError(f"{path} holds results of another configuration ({row.get('header')}); "
+                                      f"now: {header}. Delete it (or use --fresh) to rerun")
+            else:
+                group.episodes[int(row["index"])] = row
+            good += len(raw) + 1
+        if good < len(data):
+            with path.open("r+b") as f:  # cut the torn tail, so appends start on a fresh line
+                f.truncate(good)
+        return group
+
+    def append(self, row: dict) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.episodes[int(row["index"])] = row
+
+
+def _row(result: EpisodeResult) -> dict:
+    metrics = result.metrics.to_dict()
+    if not math.isfinite(metrics["min_separation"]):
+        metrics["min_separation"] = None
+    return {"index": result.spec.index, **metrics, "plan_time": result.plan_time}
+
+
+def _metrics(row: dict) -> EpisodeMetrics:
+    fields = {f.name for f in dataclasses.fields(EpisodeMetrics)}
+    values = {k: v for k, v in row.items() if k in fields}
+    if values.get("min_separation") is None:
+        values["min_separation"] = math.inf
+    return EpisodeMetrics(**values)
+
+
+# --- executors --------------------------------------------------------------------------------------------------
+def _ray_episodes(make_policy: Callable, specs: list[EpisodeSpec], config, address: str,
+                  chunk: int = 8) -> Iterator[EpisodeResult]:
+    """Run ``specs`` as Ray tasks (``chunk`` episodes each), yielding results as tasks finish."""
+    try:
+        import ray
+    except ImportError as error:  # pragma: no cover - depends on the optional extra
+        raise ConfigError("--ray needs Ray: pip install 'solonav[distributed]'") from error
+    if not ray.is_initialized():
+        if address == "local":
+            ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    task = ray.remote(_run_chunk)
+    pending = [task.remote(make_policy, specs[i:i + chunk], config) for i in range(0, len(specs), chunk)]
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        yield from ray.get(done[0])
+
+
+def _run_chunk(make_policy: Callable, specs: list[EpisodeSpec], config) -> list[EpisodeResult]:
+    from solonav.sim.world import World
+
+    world, policy = World(config), make_policy()
+    return [run_episode(world, policy, spec) for spec in specs]
+
+
+# --- the benchmark ----------------------------------------------------------------------------------------------
+@dataclass
+class BenchmarkConfig:
+    out: str = "out/benchmark"
+    episodes: int = 500
+    split: str = "test"
+    methods: tuple[str, ...] = tuple(default_methods())
+    settings: tuple[str, ...] = SETTINGS
+    scenarios: tuple[str, ...] = SCENARIOS
+    workers: int | None = None
+    ray_address: str | None = None
+    figure_index: int = 0  # Figure 5's case
+    demo_cases: int = 25  # Table III: demonstration cases per demonstrator (CrowdNav test cases)
+    table3: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.episodes, int) or self.episodes < 1:
+            raise ConfigError(f"episodes must be a positive integer, got {self.episodes!r}")
+        check_in("split", self.split, ("val", "test"))
+        known = default_methods()
+        for key in self.methods:
+            check_in("method", key, known)
+        for setting in self.settings:
+            check_in("setting", setting, SETTINGS)
+        for scenario in self.scenarios:
+            check_in("scenario", scenario, SCENARIOS)
+        if not self.methods or not self.settings or not self.scenarios:
+            raise ConfigError("methods, settings and scenarios must each name at least one")
+
+
+def world_config(setting: str, scenario: str):
+    from solonav.sim.robot import RobotConfig
+    from solonav.sim.world import WorldConfig
+
+    return WorldConfig(robot=RobotConfig(visible=setting == "visible"))
+
+
+def group_header(method: Method, setting: str, scenario: str, split: str) -> dict:
+    from solonav import __version__
+
+    return {"format": FORMAT_VERSION, "method": method.key, "policy": method.policy,
+            "options": method.options_for(setting), "weights_sha256": file_digest(method.weights),
+            "setting": setting, "scenario": scenario, "split": split, "solonav": __version__}
+
+
+def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
+                  log: Callable[[str], None] = print) -> dict:
+    """Run every missing episode, then write Tables II and III and Figure 5; returns the summary rows."""
+    from solonav.policies import policy_factory
+
+    out = Path(config.out)
+    methods = default_methods()
+    groups = []
+    for scenario in config.scenarios:
+        for setting in config.settings:
+            for key in config.methods:
+                method = methods[key]
+                if method.weights is not None and not Path(method.weights).is_file():
+                    raise ConfigError(f"method {key}: no weights at {method.weights}")
+                header = group_header(method, setting, scenario, config.split)
+                path = out / "episodes" / f"{scenario}__{setting}__{key}.jsonl"
+                groups.append((method, setting, scenario, GroupFile.open(path, header)))
+    total = len(groups) * config.episodes
+    finished = sum(len([i for i in g.episodes if i < config.episodes]) for *_, g in groups)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=finished, desc="episodes", unit="ep")
+    t0 = time.perf_counter()
+    ran = 0
+    for method, setting, scenario, group in groups:
+        missing = [EpisodeSpec(scenario, config.split, i) for i in range(config.episodes) if i not in group.episodes]
+        if not missing:
+            continue
+        factory = policy_factory(method.policy, **method.options_for(setting))
+        wc = world_config(setting, scenario)
+        if config.ray_address:
+            results: Iterable[EpisodeResult] = _ray_episodes(factory, missing, wc, config.ray_address)
+        else:
+            results = iter_episodes(factory, missing, wc, workers=config.workers)
+        for result in results:
+            group.append(_row(result))
+            ran += 1
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - t0
+    rows = [summarize_group(method, setting, scenario, group, config.episodes)
+            for method, setting, scenario, group in groups]
+    write_table2(rows, out)
+    summary = {"rows": rows, "episodes_run": ran, "episodes_reused": finished, "wall_time_s": round(wall, 1)}
+    figure = write_figure5(config, out)
+    if figure is not None:
+        summary["figure5"] = str(figure)
+    if config.table3:
+        summary["table3"] = write_table3(config, out, rows, log)
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def summarize_group(method: Method, setting: str, scenario: str, group: GroupFile, episodes: int) -> dict:
+    """Table II's figures for one group, from its first ``episodes`` cases."""
+    rows = [group.episodes[i] for i in range(episodes) if i in group.episodes]
+    if len(rows) < episodes:
+        raise ConfigError(f"{group.path}: {len(rows)} of {episodes} episodes finished")
+    metrics = [_metrics(r) for r in rows]
+    agg = aggregate(metrics)
+    n = len(metrics)
+    for key in ("success", "collision", "timeout"):
+        count = sum(m.outcome == key for m in metrics)
+        agg[f"{key}_ci"] = wilson_interval(count, n)
+    agg["plan_ms"] = 1000 * float(np.mean([r["plan_time"] for r in rows]))
+    return {"method": method.key, "label": method.label, "setting": setting, "scenario": scenario, **agg}
+
+
+TABLE2_COLUMNS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "path_length", "discomfort_freq",
+                  "invasion_rate", "svcr", "plan_ms")
+_HEADINGS = ("success [95% CI]", "collision [95% CI]", "timeout", "time (s)", "path (m)", "discomfort",
+             "invasion/m", "SVCR", "plan ms/step")
+
+
+def _fmt(value, digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.{digits}f}"
+
+
+def _published_rows(scenario: str, setting: str) -> list[tuple[str, str, dict]]:
+    out = []
+    for source, table in (("paper", PAPER_TABLE_II), ("CrowdNav", CROWDNAV)):
+        for label, figures in table.get((scenario, setting), {}).items():
+            out.append((label, source, figures))
+    return out
+
+
+def write_table2(rows: list[dict], out: Path) -> tuple[Path, Path]:
+    """Table II as Markdown (one table per scenario and setting, published rows beside ours) and CSV."""
+    md = io.StringIO()
+    md.write("# Table II: navigation benchmark\n\n")
+    md.write("Rates over all episodes with 95 % Wilson intervals; time and path over successful episodes; "
+             "discomfort = steps closer than 0.2 m / all steps; invasion = social-circle entries per metre; "
+             "SVCR = people's sudden velocity changes in the robot's local grid per metre.\n")
+    keys = sorted({(r["scenario"], r["setting"]) for r in rows}, key=lambda k: (SCENARIOS.index(k[0]),
+                                                                               SETTINGS.index(k[1])))
+    csv_buffer = io.StringIO()
+    writer = csv.writer(csv_buffer)
+    writer.writerow(["scenario", "setting", "method", "source", "episodes", *TABLE2_COLUMNS, "success_ci_low",
+                     "success_ci_high", "collision_ci_low", "collision_ci_high"])
+    for scenario, setting in keys:
+        group = [r for r in rows if (r["scenario"], r["setting"]) == (scenario, setting)]
+        md.write(f"\n## {scenario}, robot {setting} ({group[0]['episodes']} {group[0].get('split', '')}cases)\n\n")
+        md.write("| method | source | " + " | ".join(_HEADINGS) + " |\n")
+        md.write("|---|---|" + "---|" * len(_HEADINGS) + "\n")
+        for r in group:
+            lo, hi = r["success_ci"]
+            clo, chi = r["collision_ci"]
+            cells = [f"{_fmt(r['success_rate'], 3)} [{lo:.3f}, {hi:.3f}]",
+                     f"{_fmt(r['collision_rate'], 3)} [{clo:.3f}, {chi:.3f}]", _fmt(r["timeout_rate"]),
+                     _fmt(r["nav_time"], 2), _fmt(r["path_length"], 2), _fmt(r["discomfort_freq"]),
+                     _fmt(r["invasion_rate"], 4), _fmt(r["svcr"], 4), _fmt(r["plan_ms"], 2)]
+            md.write(f"| {r['label']} | ours | " + " | ".join(cells) + " |\n")
+            writer.writerow([scenario, setting, r["label"], "ours", r["episodes"],
+                             *[r[c] for c in TABLE2_COLUMNS], lo, hi, clo, chi])
+        for label, source, figures in _published_rows(scenario, setting):
+            cells = [_fmt(figures.get("success_rate"), 2), _fmt(figures.get("collision_rate"), 2), "-",
+                     _fmt(figures.get("nav_time"), 2), "-", "-", _fmt(figures.get("invasion_rate"), 4), "-", "-"]
+            md.write(f"| {label} | {source} | " + " | ".join(cells) + " |\n")
+            writer.writerow([scenario, setting, label, source, 500 if source == "CrowdNav" else "",
+                             *[figures.get(c, "") for c in TABLE2_COLUMNS], "", "", "", ""])
+    md_path, csv_path = out / "table2.md", out / "table2.csv"
+    atomic_write_text(md_path, md.getvalue())
+    atomic_write_text(csv_path, csv_buffer.getvalue())
+    return md_path, csv_path
+
+
+def write_figure5(config: BenchmarkConfig, out: Path) -> Path | None:
+    """Figure 5: each method's trajectory on the same case (circle crossing, visible, ``figure_index``)."""
+    from solonav.eval.plots import plot_methods
+    from solonav.policies import policy_factory
+    from solonav.sim.scenarios import make_scene
+    from solonav.sim.world import World
+
+    scenario = "circle_crossing" if "circle_crossing" in config.scenarios else config.scenarios[0]
+    setting = "visible" if "visible" in config.settings else config.settings[0]
+    methods = default_methods()
+    wc = world_config(setting, scenario)
+    spec = EpisodeSpec(scenario, config.split, config.figure_index)
+    trajectories, outcomes = {}, {}
+    for key in config.methods:
+        method = methods[key]
+        if key.endswith("-oracle"):
+            continue
+        result = run_episode(World(wc), policy_factory(method.policy, **method.options_for(setting))(), spec,
+                             keep_trajectory=True)
+        trajectories[method.label] = result.trajectory
+        outcomes[method.label] = result.metrics.outcome
+    if not trajectories:
+        return None
+    scene = make_scene(scenario, config.split, config.figure_index)
+    return plot_methods(trajectories, scene, out / "figure5.png", outcomes=outcomes,
+                        title=f"{scenario} {config.split} case {config.figure_index}, robot {setting}")
+
+
+DEMONSTRATORS = ("careful", "normal", "timid", "hurried", "reckless", "sf_polite", "sf_pushy", "noisy")
+
+
+def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Callable[[str], None]) -> dict:
+    """Table III: ranking accuracy of SoLo T-DIRL and SoLo DIRL on held-out demonstrations, and SVCR.
+
+    The demonstrations are recorded afresh on CrowdNav *test* cases (seeds 1000+, never used in training), every
+    scripted demonstrator on the first ``demo_cases`` of them, robot visible; accuracy is over all their distinct
+    sample pairs. The planners' SVCR is their closed-loop SVCR on circle crossing, robot visible (Table II).
+    """
+    from solonav.demos.collect import collect
+    from solonav.eval.ranking import SPLITS, dataset_svcr, evaluate_reward_model
+
+    demos = out / "demos"
+    if not (demos / "manifest.json").exists() or _demo_count(demos) < len(DEMONSTRATORS) * config.demo_cases:
+        log(f"recording {len(DEMONSTRATORS)} x {config.demo_cases} demonstrations on test cases into {demos}")
+        for name in DEMONSTRATORS:
+            collect(name, "circle_crossing", config.demo_cases, demos, split="test", progress=False,
+                    workers=config.workers or os.cpu_count() or 1)
+    models = _models_dir()
+    closed_loop = {(r["method"]): r for r in rows if r["scenario"] == "circle_crossing" and r["setting"] == "visible"}
+    table = {}
+    for key, label, model in (("solo", "SoLo T-DIRL", models / "solo_tdirl.pt"),
+                              ("solo-dirl", "SoLo DIRL", models / "solo_dirl.pt")):
+        ranking = evaluate_reward_model(model, demos, SPLITS)
+        table[label] = {"accuracy": ranking["ranking_accuracy"], "pairs": ranking.get("pairs"),
+                        "svcr": closed_loop[key]["svcr"] if key in closed_loop else None}
+    human = dataset_svcr(demos)
+    table["Human"] = {"accuracy": None, "pairs": None, "svcr": human["svcr"], "episodes": human["episodes"]}
+    md = io.StringIO()
+    md.write("# Table III: trajectory ranking\n\n")
+    md.write(f"Accuracy: held-out pairs of {human['episodes']} demonstrations recorded on CrowdNav test cases "
+             f"0-{config.demo_cases - 1} by {len(DEMONSTRATORS)} scripted demonstrators (a pair is correct when "
+             "the one with the higher SVCR gets the lower discounted reward). SVCR: the planners in closed loop "
+             "(circle crossing, robot visible, Table II); Human: the demonstrations, measured the same way.\n\n")
+    md.write("| method | accuracy (ours) | SVCR (ours) | accuracy (paper) | SVCR (paper) |\n|---|---|---|---|---|\n")
+    for label, figures in table.items():
+        paper = PAPER_TABLE_III.get(label, {})
+        md.write(f"| {label} | {_pct(figures['accuracy'])} | {_fmt(figures['svcr'], 4)} | "
+                 f"{_pct(paper.get('accuracy'))} | {_fmt(paper.get('svcr'), 4)} |\n")
+    atomic_write_text(out / "table3.md", md.getvalue())
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["method", "accuracy", "pairs", "svcr", "paper_accuracy", "paper_svcr"])
+    for label, figures in table.items():
+        paper = PAPER_TABLE_III.get(label, {})
+        writer.writerow([label, figures["accuracy"], figures["pairs"], figures["svcr"], paper.get("accuracy"),
+                         paper.get("svcr")])
+    atomic_write_text(out / "table3.csv", buffer.getvalue())
+    return table
+
+
+def _pct(value) -> str:
+    return "-" if value is None else f"{100 * value:.1f}%"
+
+
+def _demo_count(root: Path) -> int:
+    try:
+        return len(json.loads((root / "manifest.json").read_text()).get("episodes", []))
+    except (OSError, ValueError):
+        return 0
+
+
+def parse_list(name: str, text: str | Sequence[str], allowed: Iterable[str]) -> tuple[str, ...]:
+    """A comma-separated list of names, each checked against ``allowed``."""
+    items = [t for t in (text.split(",") if isinstance(text, str) else text) if t]
+    allowed = list(allowed)
+    for item in items:
+        check_in(name, item, allowed)
+    return tuple(items)

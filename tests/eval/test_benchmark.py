@@ -1,0 +1,115 @@
+"""The benchmark: Wilson intervals, resumable results files, tables, Figure 5, Table III, and Ray."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+
+import pytest
+
+from solonav.eval.benchmark import BenchmarkConfig, GroupFile, run_benchmark, wilson_interval
+from solonav.utils.validation import ConfigError
+
+
+def test_wilson_interval_hand_worked():
+    # p = 0.5, n = 10, z = 1.96: centre 0.5, half = 1.96 sqrt(0.025 + 0.0096) / 1.384 = 0.2634
+    lo, hi = wilson_interval(5, 10)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    lo, hi = wilson_interval(0, 10)  # zero successes: the interval still has width, z^2 / (n + z^2) = 0.2775
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+    assert wilson_interval(500, 500)[0] == pytest.approx(0.99237, abs=1e-4)
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def small(tmp_path, **kw) -> BenchmarkConfig:
+    options = dict(out=str(tmp_path / "bench"), episodes=3, methods=("orca", "social-force"),
+                   settings=("invisible",), scenarios=("circle_crossing",), workers=1, table3=False)
+    options.update(kw)
+    return BenchmarkConfig(**options)
+
+
+def _lines(path):
+    return path.read_text().splitlines()
+
+
+def test_benchmark_writes_tables_and_resumes(tmp_path):
+    first = run_benchmark(small(tmp_path, episodes=2), log=lambda m: None)
+    assert first["episodes_run"] == 4 and first["episodes_reused"] == 0
+    out = tmp_path / "bench"
+    group = out / "episodes" / "circle_crossing__invisible__orca.jsonl"
+    assert len(_lines(group)) == 3  # header + 2 episodes
+    # A run killed while writing leaves a torn last line: it is dropped and that episode runs again.
+    with group.open("a") as f:
+        f.write('{"index": 2, "outcome": "succ')
+    second = run_benchmark(small(tmp_path, episodes=3), log=lambda m: None)
+    assert second["episodes_run"] == 2 and second["episodes_reused"] == 4
+    rows = [json.loads(line) for line in _lines(group)]
+    assert [r["index"] for r in rows[1:]] == [0, 1, 2] and rows[0]["header"]["options"] == {"safety_space": 0.0}
+    third = run_benchmark(small(tmp_path, episodes=3), log=lambda m: None)
+    assert third["episodes_run"] == 0
+    assert [r["success_rate"] for r in third["rows"]] == [r["success_rate"] for r in second["rows"]]
+
+    table = (out / "table2.md").read_text()
+    assert "| ORCA | ours |" in table and "| ORCA | CrowdNav | 0.43 | 0.57 |" in table
+    assert "| Social force | ours |" in table and "[95% CI]" in table
+    with (out / "table2.csv").open() as f:
+        records = list(csv.DictReader(f))
+    ours = [r for r in records if r["source"] == "ours"]
+    assert {r["method"] for r in ours} == {"ORCA", "Social force"} and all(r["episodes"] == "3" for r in ours)
+    assert 0 <= float(ours[0]["success_ci_low"]) <= float(ours[0]["success_rate"]) <= float(ours[0]["success_ci_high"])
+    assert (out / "figure5.png").stat().st_size > 10_000
+    assert json.loads((out / "summary.json").read_text())["episodes_run"] == 0
+
+
+def test_benchmark_refuses_results_of_another_configuration(tmp_path):
+    run_benchmark(small(tmp_path, episodes=1, methods=("orca",)), log=lambda m: None)
+    group = tmp_path / "bench" / "episodes" / "circle_crossing__invisible__orca.jsonl"
+    lines = _lines(group)
+    header = json.loads(lines[0])
+    header["header"]["options"] = {"safety_space": 0.3}
+    group.write_text("\n".join([json.dumps(header), *lines[1:]]) + "\n")
+    with pytest.raises(ConfigError, match="circle_crossing__invisible__orca.jsonl holds results of another"):
+        run_benchmark(small(tmp_path, episodes=1, methods=("orca",)), log=lambda m: None)
+
+
+def test_group_file_refuses_garbage_in_the_middle(tmp_path):
+    path = tmp_path / "g.jsonl"
+    path.write_text('{"header": {"a": 1}}\nnot json\n{"index": 0}\n')
+    with pytest.raises(ConfigError, match="line 2 is not JSON"):
+        GroupFile.open(path, {"a": 1})
+
+
+def test_benchmark_config_names_bad_values(tmp_path):
+    with pytest.raises(ConfigError, match="method must be one of .*'teleport'"):
+        BenchmarkConfig(methods=("teleport",))
+    with pytest.raises(ConfigError, match="episodes must be a positive integer, got 0"):
+        BenchmarkConfig(episodes=0)
+    with pytest.raises(ConfigError, match="setting"):
+        BenchmarkConfig(settings=("half-visible",))
+
+
+def test_table3_ranks_fresh_test_demonstrations(tmp_path):
+    summary = run_benchmark(small(tmp_path, episodes=1, methods=("solo", "solo-dirl"), settings=("visible",),
+                                  table3=True, demo_cases=1), log=lambda m: None)
+    table = summary["table3"]
+    assert set(table) == {"SoLo T-DIRL", "SoLo DIRL", "Human"}
+    assert 0.0 <= table["SoLo T-DIRL"]["accuracy"] <= 1.0 and table["SoLo T-DIRL"]["pairs"] > 0
+    assert table["Human"]["episodes"] == 8  # one test case for each of the 8 demonstrators
+    text = (tmp_path / "bench" / "table3.md").read_text()
+    assert "| SoLo T-DIRL |" in text and "60.6%" in text  # the paper's figure beside ours
+
+
+def test_benchmark_on_a_local_ray_instance_matches_processes(tmp_path):
+    if os.environ.get("SOLONAV_REQUIRE_RAY"):
+        import ray
+    else:
+        ray = pytest.importorskip("ray")
+    try:
+        local = run_benchmark(small(tmp_path / "a", episodes=4), log=lambda m: None)
+        distributed = run_benchmark(small(tmp_path / "b", episodes=4, ray_address="local"), log=lambda m: None)
+    finally:
+        ray.shutdown()
+    assert distributed["episodes_run"] == 8
+    keys = ("success_rate", "collision_rate", "nav_time", "path_length", "invasion_rate", "svcr")
+    assert [[r[k] for k in keys] for r in distributed["rows"]] == [[r[k] for k in keys] for r in local["rows"]]
