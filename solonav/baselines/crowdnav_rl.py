@@ -463,8 +463,9 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
     (stored only if it ends in success or collision, CrowdNav's rule), then ``rl.train_batches`` SGD steps
     (momentum 0.9) on the replay memory; the target network is copied every ``rl.target_update_interval``
     episodes. Every ``rl.evaluation_interval`` episodes (and at the end) the greedy policy runs the validation
-    cases; the weights with the best validation result (success, then time) are kept in the record's
-    ``best_state``. For CADRL pass ``scenario_options=training_scenario_options("cadrl")`` (one human).
+    cases (also once before the first episode); the weights with the best validation result (success, then
+    time) are kept in the record's ``best_state``. For CADRL pass
+    ``scenario_options=training_scenario_options("cadrl")`` (one human).
     """
     rl = rl or RLConfig()
     world = World(config or il_world_config())
@@ -481,6 +482,22 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
     best: tuple | None = None
     best_state = copy.deepcopy(net.state_dict())
     t0 = time.perf_counter()
+
+    def evaluate(episode: int) -> None:
+        nonlocal best, best_state
+        result = {"episode": episode, "seconds": round(time.perf_counter() - t0, 1),
+                  **validate(policy, rl.validation_cases, scenario, config, scenario_options)}
+        evaluations.append(result)
+        score = (result["success"], -(result["time"] or math.inf))
+        if best is None or score > best:
+            best = score
+            best_state = copy.deepcopy(net.state_dict())
+            result["best"] = True
+        if progress is not None:
+            progress(episode, result)
+
+    if rl.validation_cases:
+        evaluate(0)  # the starting (IL) weights, as CrowdNav validates before RL
     for episode in range(rl.episodes):
         policy.epsilon = (rl.epsilon_end if episode >= rl.epsilon_decay else
                           rl.epsilon_start + (rl.epsilon_end - rl.epsilon_start) / rl.epsilon_decay * episode)
@@ -508,18 +525,8 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
             net.eval()
         if (episode + 1) % rl.target_update_interval == 0:
             target.load_state_dict(net.state_dict())
-        last = episode + 1 == rl.episodes
-        if rl.validation_cases and ((episode + 1) % rl.evaluation_interval == 0 or last):
-            result = {"episode": episode + 1, "seconds": round(time.perf_counter() - t0, 1),
-                      **validate(policy, rl.validation_cases, scenario, config, scenario_options)}
-            evaluations.append(result)
-            score = (result["success"], -(result["time"] or math.inf))
-            if best is None or score > best:
-                best = score
-                best_state = copy.deepcopy(net.state_dict())
-                result["best"] = True
-            if progress is not None:
-                progress(episode + 1, result)
+        if rl.validation_cases and ((episode + 1) % rl.evaluation_interval == 0 or episode + 1 == rl.episodes):
+            evaluate(episode + 1)
     return {"episodes": rl.episodes, "outcomes": outcomes, "losses": losses,
             "seconds": time.perf_counter() - t0, "memory": len(memory), "evaluations": evaluations,
             "best_state": best_state}
@@ -660,7 +667,8 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
             "losses_every_100": [round(float(np.mean(run["losses"][i:i + 100])), 6)
                                  for i in range(0, len(run["losses"]), 100)]}
         command += (f" --rl-episodes {rl.episodes} --epsilon-decay {rl.epsilon_decay:g} "
-                    f"--evaluation-interval {rl.evaluation_interval} --lookahead {lookahead}")
+                    f"--evaluation-interval {rl.evaluation_interval} --validation-cases {rl.validation_cases} "
+                    f"--lookahead {lookahead}")
     else:
         command += " --rl-episodes 0"
     record["command"] = command
@@ -680,6 +688,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rl-episodes", type=int, default=10_000, help="0: imitation learning only")
     parser.add_argument("--epsilon-decay", type=float, default=4000)
     parser.add_argument("--evaluation-interval", type=int, default=1000)
+    parser.add_argument("--validation-cases", type=int, default=100, help="validation cases per evaluation")
     parser.add_argument("--lookahead", choices=LOOKAHEADS, default="oracle",
                         help="how RL's lookahead moves the humans (CrowdNav trained with the oracle)")
     parser.add_argument("--seed", type=int, default=0)
@@ -688,7 +697,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     rl = RLConfig(episodes=args.rl_episodes, epsilon_decay=args.epsilon_decay,
-                  evaluation_interval=args.evaluation_interval)
+                  evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases)
     _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
                                   args.lookahead, args.seed, log=lambda m: print(m, flush=True))
     summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}

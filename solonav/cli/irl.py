@@ -39,6 +39,21 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_irl)
 
+    p = sub.add_parser("sweep", help="train T-MEDIRL over a grid of settings, scored on validation pairs",
+                       description="Every combination of the --grid values is trained and scored on the "
+                                   "dataset's validation pairs; models go to OUT/trials, tables to OUT/sweep.md/.csv.")
+    p.add_argument("--data", required=True, help="demonstration dataset folder")
+    p.add_argument("--out", required=True, help="results folder")
+    p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
+                   help="a swept setting (repeatable): ranking_weight, rows, cols, resolution, steps, lr, "
+                        "weight_decay, pairs, seed")
+    p.add_argument("--steps", type=int, default=1500, help="training steps of every trial (unless swept)")
+    p.add_argument("--workers", type=int, default=None, help="trial processes (default: all cores)")
+    p.add_argument("--ray", default=None, metavar="ADDRESS",
+                   help="run the trials with Ray Tune: 'local' or a cluster address (the [distributed] extra)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sweep)
+
 
 def _stack(rows: int, cols: int, resolution: float):
     from solonav.features import FeatureStack, LocalGrid
@@ -87,4 +102,20 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     else:
         for key, value in out.items():
             print(f"{key:<18} {value}")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from solonav.eval.sweep import parse_grid, run_sweep
+
+    grid = parse_grid(args.grid)
+    log = (lambda message: None) if args.json else (lambda message: print(message, file=sys.stderr))
+    results = run_sweep(args.data, args.out, grid, base={"steps": args.steps}, ray_address=args.ray,
+                        workers=args.workers, log=log)
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        from pathlib import Path
+
+        print((Path(args.out) / "sweep.md").read_text())
     return 0

@@ -254,7 +254,7 @@ def test_rl_smoke(tmp_path):
     assert record["episodes"] == 3 and sum(record["outcomes"].values()) == 3
     assert len(record["losses"]) == 3 and all(np.isfinite(record["losses"]))
     assert record["memory"] == len(memory) >= before
-    assert [e["episode"] for e in record["evaluations"]] == [2, 3]  # every 2 episodes and at the end
+    assert [e["episode"] for e in record["evaluations"]] == [0, 2, 3]  # before, every 2 episodes, at the end
     assert all(e["success"] + e["collision"] + e["timeout"] == pytest.approx(1.0) for e in record["evaluations"])
     assert set(record["best_state"]) == set(net.state_dict())
 
@@ -323,11 +323,11 @@ def test_save_load_round_trip(tmp_path):
 def test_train_command_and_policy_from_weights(tmp_path, capsys):
     out = tmp_path / "sarl.pt"
     assert main(["sarl", "--il-episodes", "2", "--il-epochs", "2", "--rl-episodes", "2",
-                 "--evaluation-interval", "1", "--out", str(out)]) == 0
+                 "--evaluation-interval", "1", "--validation-cases", "2", "--out", str(out)]) == 0
     record = json.loads(out.with_suffix(".json").read_text())
     il, rl = record["imitation_learning"], record["reinforcement_learning"]
     assert record["kind"] == "sarl" and il["cases"] == [0, 2] and len(il["outcomes"]) >= 1
-    assert rl["cases"] == [2, 4] and rl["lookahead"] == "oracle" and len(rl["evaluations"]) == 2
+    assert rl["cases"] == [2, 4] and rl["lookahead"] == "oracle" and len(rl["evaluations"]) == 3
     assert rl["kept"] in rl["evaluations"] and "--rl-episodes 2" in record["command"]
     printed = capsys.readouterr().out
     assert "IL fit" in printed and "RL episode 2/2" in printed and '"kept"' in printed

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 
 import pytest
 
@@ -100,16 +99,9 @@ def test_table3_ranks_fresh_test_demonstrations(tmp_path):
     assert "| SoLo T-DIRL |" in text and "60.6%" in text  # the paper's figure beside ours
 
 
-def test_benchmark_on_a_local_ray_instance_matches_processes(tmp_path):
-    if os.environ.get("SOLONAV_REQUIRE_RAY"):
-        import ray
-    else:
-        ray = pytest.importorskip("ray")
-    try:
-        local = run_benchmark(small(tmp_path / "a", episodes=4), log=lambda m: None)
-        distributed = run_benchmark(small(tmp_path / "b", episodes=4, ray_address="local"), log=lambda m: None)
-    finally:
-        ray.shutdown()
+def test_benchmark_on_a_local_ray_instance_matches_processes(tmp_path, ray_local):
+    local = run_benchmark(small(tmp_path / "a", episodes=4), log=lambda m: None)
+    distributed = run_benchmark(small(tmp_path / "b", episodes=4, ray_address="local"), log=lambda m: None)
     assert distributed["episodes_run"] == 8
     keys = ("success_rate", "collision_rate", "nav_time", "path_length", "invasion_rate", "svcr")
     assert [[r[k] for k in keys] for r in distributed["rows"]] == [[r[k] for k in keys] for r in local["rows"]]

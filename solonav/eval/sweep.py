@@ -1,0 +1,171 @@
+"""Hyperparameter sweeps of T-MEDIRL training: a grid of settings, each trained and scored on validation pairs.
+
+Every trial trains a reward model on the dataset's train split with one combination of the swept settings
+(``ranking_weight``, the grid's ``rows``/``cols`` and ``resolution``, ``steps``, ``lr``, ``weight_decay``,
+``pairs``) and reports its validation ranking accuracy and per-move likelihood; the models are kept under
+``<out>/trials``. Trials run in worker processes, or with ``ray_address`` as Ray Tune trials on a local or remote
+Ray cluster (the optional ``[distributed]`` extra), so a user with a cluster sweeps without changing code. The
+test split is never looked at: choose on validation, then measure the chosen model with ``solonav eval-irl``.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import itertools
+import json
+import multiprocessing as mp
+import os
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+from solonav.utils.io import atomic_write_text
+from solonav.utils.validation import ConfigError
+
+SWEEPABLE: dict[str, type] = {"ranking_weight": float, "rows": int, "cols": int, "resolution": float, "steps": int,
+                              "lr": float, "weight_decay": float, "pairs": int, "seed": int}
+
+
+RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")
+
+
+def parse_grid(items: Sequence[str]) -> dict[str, list]:
+    """``["ranking_weight=1,10,100", "rows=3,5"]`` to ``{"ranking_weight": [1.0, 10.0, 100.0], "rows": [3, 5]}``."""
+    grid: dict[str, list] = {}
+    for item in items:
+        name, sep, values = item.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or not values.strip():
+            raise ConfigError(f"--grid must look like NAME=V1,V2,..., got {item!r}")
+        if name not in SWEEPABLE:
+            raise ConfigError(f"--grid: {name!r} cannot be swept; choose from {sorted(SWEEPABLE)}")
+        kind = SWEEPABLE[name]
+        try:
+            grid[name] = [kind(v) for v in values.split(",") if v.strip()]
+        except ValueError:
+            raise ConfigError(f"--grid {name}: values must be {kind.__name__}s, got {values!r}") from None
+    if not grid:
+        raise ConfigError("a sweep needs at least one --grid NAME=V1,V2,...")
+    return grid
+
+
+def trial_name(params: Mapping) -> str:
+    text = "_".join(f"{k}{params[k]:g}" if isinstance(params[k], float) else f"{k}{params[k]}"
+                    for k in sorted(params))
+    return text.replace(".", "p")
+
+
+def run_trial(params: dict, data: str, out: str, base: Mapping | None = None) -> dict:
+    """Train one model with ``base`` settings overridden by ``params``; its validation metrics and model path."""
+    import torch
+
+    from solonav.demos.recording import DemoDataset
+    from solonav.demos.samples import load_samples
+    from solonav.features import FeatureStack, LocalGrid
+    from solonav.irl.train import TrainConfig, train
+
+    torch.set_num_threads(1)
+    settings = {"rows": 3, "resolution": 1.0, **(base or {}), **params}
+    rows = int(settings.pop("rows"))
+    cols = int(settings.pop("cols", rows))
+    resolution = float(settings.pop("resolution"))
+    if "pairs" in settings:
+        settings["pairs_per_step"] = int(settings.pop("pairs"))
+    stack = FeatureStack(LocalGrid(rows, cols, resolution))
+    dataset = DemoDataset.open(data)
+    samples = load_samples(dataset, stack, splits=("train", "val"))
+    if not samples["val"]:
+        raise ConfigError(f"{data} has no validation samples to score a sweep on")
+    config = TrainConfig(**settings)
+    path = Path(out) / "trials" / f"{trial_name(params)}.pt"
+    digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}".encode())
+    result = train(samples["train"], samples["val"], stack.spec, config, path, data_digest=digest.hexdigest(),
+                   command=f"solonav sweep (trial {trial_name(params)})", progress=False)
+    metrics = result.metrics
+    return {**params, "val_accuracy": metrics["val_ranking_accuracy"], "val_nll": metrics["val_nll_per_move"],
+            "val_pairs": metrics["val_pairs"], "seconds": round(metrics["train_seconds_this_run"], 2),
+            "model": str(path)}
+
+
+def _trial_star(args: tuple) -> dict:
+    return run_trial(*args)
+
+
+def run_sweep(data: str | Path, out: str | Path, grid: Mapping[str, Sequence], *, base: Mapping | None = None,
+              ray_address: str | None = None, workers: int | None = None,
+              log: Callable[[str], None] = print) -> list[dict]:
+    """Every combination of ``grid``; results sorted best first (validation accuracy), written to ``out``."""
+    data, out = str(Path(data).resolve()), Path(out).resolve()
+    if not (Path(data) / "manifest.json").is_file():
+        raise ConfigError(f"--data: {data} is not a demonstration dataset (no manifest.json)")
+    names = sorted(grid)
+    combos = [dict(zip(names, values, strict=True)) for values in itertools.product(*(grid[n] for n in names))]
+    log(f"sweep: {len(combos)} trials over {', '.join(names)}")
+    if ray_address:
+        results = _ray_sweep(combos, data, str(out), base, ray_address)
+    else:
+        workers = min(len(combos), workers or os.cpu_count() or 1)
+        jobs = [(c, data, str(out), dict(base or {})) for c in combos]
+        if workers <= 1:
+            results = [_trial_star(j) for j in jobs]
+        else:
+            ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+            with ctx.Pool(workers) as pool:
+                results = pool.map(_trial_star, jobs)
+    results.sort(key=lambda r: -(r["val_accuracy"] or 0.0))
+    write_sweep_tables(results, names, out)
+    return results
+
+
+def _ray_sweep(combos: list[dict], data: str, out: str, base: Mapping | None, address: str) -> list[dict]:
+    try:
+        import ray
+        from ray import tune
+    except ImportError as error:  # pragma: no cover - depends on the optional extra
+        raise ConfigError("--ray needs Ray Tune: pip install 'solonav[distributed]'") from error
+    if not ray.is_initialized():
+        if address == "local":
+            ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    keys = sorted(combos[0])
+
+    def trainable(config: dict) -> None:
+        tune.report(run_trial({k: config[k] for k in keys}, data, out, base))
+
+    space = {k: tune.grid_search(sorted({c[k] for c in combos})) for k in keys}
+    tuner = tune.Tuner(
+        tune.with_resources(trainable, {"cpu": 1}), param_space=space,
+        tune_config=tune.TuneConfig(metric="val_accuracy", mode="max"),
+        run_config=tune.RunConfig(storage_path=str(Path(out) / "ray_results"), name="sweep", verbose=0))
+    grid = tuner.fit()
+    results = []
+    for result in grid:
+        if result.error:
+            raise ConfigError(f"a sweep trial failed: {result.error}")
+        metrics = result.metrics
+        results.append({k: metrics[k] for k in (*keys, *RESULT_KEYS)})
+    return results
+
+
+def write_sweep_tables(results: list[dict], names: Sequence[str], out: Path) -> None:
+    columns = [*names, *RESULT_KEYS]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=columns, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(results)
+    atomic_write_text(out / "sweep.csv", buffer.getvalue())
+    md = ["| " + " | ".join(columns[:-1]) + " |", "|" + "---|" * (len(columns) - 1)]
+    for r in results:
+        md.append("| " + " | ".join(_cell(r.get(c)) for c in columns[:-1]) + " |")
+    atomic_write_text(out / "sweep.md", "# T-MEDIRL sweep (validation pairs; best first)\n\n" + "\n".join(md) + "\n")
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)

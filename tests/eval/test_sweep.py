@@ -1,0 +1,67 @@
+"""Hyperparameter sweeps: the grid parser, local trials against the train/eval-irl commands, and Ray Tune."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from solonav.cli.main import main
+from solonav.demos.recording import DemoDataset
+from solonav.eval.sweep import parse_grid, run_sweep
+from solonav.utils.validation import ConfigError
+from tests.irl.test_train import straight_record
+
+
+@pytest.fixture
+def dataset(tmp_path):
+    data = DemoDataset.open(tmp_path / "demos", create=True)
+    for k in range(12):
+        data.add(straight_record(jolt_at=(3 + k) if k % 2 else None, episode_id=f"e{k:02d}"),
+                 "train" if k < 8 else "val")
+    return tmp_path / "demos"
+
+
+def test_parse_grid():
+    assert parse_grid(["ranking_weight=1,10", "rows=3,5"]) == {"ranking_weight": [1.0, 10.0], "rows": [3, 5]}
+    assert parse_grid(["ranking-weight=2"]) == {"ranking_weight": [2.0]}
+    with pytest.raises(ConfigError, match="'colour' cannot be swept"):
+        parse_grid(["colour=1"])
+    with pytest.raises(ConfigError, match="rows: values must be ints, got '3.5'"):
+        parse_grid(["rows=3.5"])
+    with pytest.raises(ConfigError, match="NAME=V1,V2"):
+        parse_grid(["ranking_weight"])
+    with pytest.raises(ConfigError, match="at least one"):
+        parse_grid([])
+
+
+def test_sweep_trials_equal_the_train_command(tmp_path, dataset, capsys):
+    results = run_sweep(dataset, tmp_path / "sweep", {"ranking_weight": [0.0, 50.0]}, base={"steps": 30},
+                        workers=2, log=lambda m: None)
+    assert len(results) == 2 and results[0]["val_accuracy"] >= results[1]["val_accuracy"]
+    assert (tmp_path / "sweep" / "sweep.md").read_text().count("\n| ") == 3  # header + 2 trials
+    trial = next(r for r in results if r["ranking_weight"] == 50.0)
+    # The same settings through `solonav train` and `solonav eval-irl --split val` give the same figure.
+    model = tmp_path / "direct.pt"
+    assert main(["train", "--data", str(dataset), "--out", str(model), "--steps", "30", "--ranking-weight", "50",
+                 "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["eval-irl", "--model", str(model), "--data", str(dataset), "--split", "val", "--json"]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    assert trial["val_accuracy"] == pytest.approx(direct["ranking_accuracy"], abs=1e-12)
+    assert trial["val_pairs"] == direct["pairs"] > 0
+
+
+def test_sweep_refuses_a_folder_that_is_no_dataset(tmp_path):
+    with pytest.raises(ConfigError, match="not a demonstration dataset"):
+        run_sweep(tmp_path, tmp_path / "out", {"ranking_weight": [1.0]}, log=lambda m: None)
+
+
+def test_sweep_with_ray_tune_matches_processes(tmp_path, dataset, ray_local):
+    grid = {"ranking_weight": [0.0, 50.0]}
+    local = run_sweep(dataset, tmp_path / "local", grid, base={"steps": 30}, workers=1, log=lambda m: None)
+    tuned = run_sweep(dataset, tmp_path / "tune", grid, base={"steps": 30}, ray_address="local", log=lambda m: None)
+    key = lambda r: r["ranking_weight"]  # noqa: E731
+    assert [r["val_accuracy"] for r in sorted(tuned, key=key)] == [r["val_accuracy"] for r in sorted(local, key=key)]
+    assert all(os.path.isfile(r["model"]) for r in tuned)
