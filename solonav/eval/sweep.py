@@ -2,7 +2,7 @@
 
 Every trial trains a reward model on the dataset's train split with one combination of the swept settings
 (``ranking_weight``, the grid's ``rows``/``cols`` and ``resolution``, ``steps``, ``lr``, ``weight_decay``,
-``pairs``) and reports its validation ranking accuracy and per-move likelihood; the models are kept under
+``pairs``, ``context``) and reports its validation ranking accuracy and per-move likelihood; the models are kept under
 ``<out>/trials``. Trials run in worker processes, or with ``ray_address`` as Ray Tune trials on a local or remote
 Ray cluster (the optional ``[distributed]`` extra), so a user with a cluster sweeps without changing code. The
 test split is never looked at: choose on validation, then measure the chosen model with ``solonav eval-irl``.
@@ -23,8 +23,18 @@ from pathlib import Path
 from solonav.utils.io import atomic_write_text
 from solonav.utils.validation import ConfigError
 
-SWEEPABLE: dict[str, type] = {"ranking_weight": float, "rows": int, "cols": int, "resolution": float, "steps": int,
-                              "lr": float, "weight_decay": float, "pairs": int, "seed": int}
+
+def _bool(text: str) -> bool:
+    value = text.strip().lower()
+    if value not in ("true", "false", "1", "0", "yes", "no"):
+        raise ValueError(text)
+    return value in ("true", "1", "yes")
+
+
+_bool.__name__ = "bool"
+SWEEPABLE: dict[str, type | object] = {"ranking_weight": float, "rows": int, "cols": int, "resolution": float,
+                                       "steps": int, "lr": float, "weight_decay": float, "pairs": int, "seed": int,
+                                       "context": _bool}
 
 
 RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")

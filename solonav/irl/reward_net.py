@@ -1,6 +1,11 @@
 """The reward network: a fully connected network applied to each cell's feature vector (the paper's Fig. 2).
 
 r(s) = f(phi(s); theta): the same 3-layer MLP on every cell, so any grid size works with one set of weights.
+
+With ``context=True`` each cell's input is its own feature vector joined to the grid-wide mean of every channel,
+r(s) = f(phi(s), mean_s' phi(s'); theta): the reward may then depend on how crowded the whole grid is, not only
+on the cell. MEDIRL cannot learn such a per-map level (its gradient mu_D - E[mu] sums to zero on every map), so it
+is the trajectory ranking loss that makes use of it.
 """
 
 from __future__ import annotations
@@ -21,12 +26,19 @@ class RewardNetConfig:
     in_channels: int = 6
     hidden: tuple[int, ...] = (32, 32)
     activation: str = "relu"
+    context: bool = False
+
+    @property
+    def input_size(self) -> int:
+        return 2 * self.in_channels if self.context else self.in_channels
 
     def __post_init__(self) -> None:
         if not isinstance(self.in_channels, int) or self.in_channels < 1:
             raise ConfigError(f"reward_net.in_channels must be a positive integer, got {self.in_channels!r}")
         if not self.hidden or any(not isinstance(h, int) or h < 1 for h in self.hidden):
             raise ConfigError(f"reward_net.hidden must be positive integers, got {self.hidden!r}")
+        if not isinstance(self.context, bool):
+            raise ConfigError(f"reward_net.context must be true or false, got {self.context!r}")
         if self.activation not in ACTIVATIONS:
             raise ConfigError(f"reward_net.activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
 
@@ -45,7 +57,7 @@ class RewardNet(nn.Module):
     def __init__(self, config: RewardNetConfig | None = None) -> None:
         super().__init__()
         self.config = config or RewardNetConfig()
-        sizes = (self.config.in_channels, *self.config.hidden)
+        sizes = (self.config.input_size, *self.config.hidden)
         layers: list[nn.Module] = []
         for a, b in zip(sizes[:-1], sizes[1:], strict=True):
             layers += [nn.Linear(a, b), ACTIVATIONS[self.config.activation]()]
@@ -57,7 +69,10 @@ class RewardNet(nn.Module):
         x = features.unsqueeze(0) if single else features
         if x.dim() != 4 or x.shape[1] != self.config.in_channels:
             raise ConfigError(f"features must be [B, {self.config.in_channels}, H, W], got {tuple(features.shape)}")
-        r = self.mlp(x.permute(0, 2, 3, 1)).squeeze(-1)
+        x = x.permute(0, 2, 3, 1)
+        if self.config.context:
+            x = torch.cat([x, x.mean(dim=(1, 2), keepdim=True).expand_as(x)], dim=-1)
+        r = self.mlp(x).squeeze(-1)
         return r[0] if single else r
 
 
@@ -70,6 +85,7 @@ class NumpyRewardFunction:
         self.biases = [m.bias.detach().cpu().numpy().astype(np.float32).copy() for m in linears]
         self.activation = net.config.activation
         self.in_channels = net.config.in_channels
+        self.context = net.config.context
 
     def _act(self, x: np.ndarray) -> np.ndarray:
         if self.activation == "relu":
@@ -84,6 +100,9 @@ class NumpyRewardFunction:
         if c != self.in_channels:
             raise ConfigError(f"features must have {self.in_channels} channels, got {c}")
         x = features.reshape(c, -1).T
+        if self.context:
+            x = np.concatenate([x, np.broadcast_to(x.mean(axis=0, dtype=np.float64).astype(x.dtype), x.shape)],
+                               axis=1)
         for i, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = x @ weight
             x += bias

@@ -48,6 +48,7 @@ class TrainConfig:
     ranking_weight: float = 100.0
     return_gamma: float = 0.95
     hidden: tuple[int, ...] = (32, 32)
+    context: bool = False
     seed: int = 0
     eval_every: int = 100
     checkpoint_every: int = 250
@@ -102,7 +103,8 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
     val_pairs = distinct_pairs(val_batch.svcr.numpy()) if val_batch is not None else np.zeros((0, 2), int)
 
     torch.manual_seed(config.seed)
-    net = RewardNet(RewardNetConfig(in_channels=len(spec.channels), hidden=tuple(config.hidden)))
+    net = RewardNet(RewardNetConfig(in_channels=len(spec.channels), hidden=tuple(config.hidden),
+                                    context=config.context))
     optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     ckpt_path = out.with_suffix(out.suffix + ".ckpt")
     start_step, log = 0, []
@@ -211,7 +213,8 @@ def load_reward_model(path: str | Path, expected: FeatureSpec | None = None) -> 
     if expected is not None:
         expected.check_compatible(spec, what=f"model {path.name}")
     cfg = record["reward_net"]
-    net = RewardNet(RewardNetConfig(cfg["in_channels"], tuple(cfg["hidden"]), cfg["activation"]))
+    net = RewardNet(RewardNetConfig(cfg["in_channels"], tuple(cfg["hidden"]), cfg["activation"],
+                                    bool(cfg.get("context", False))))
     net.load_state_dict(payload["state_dict"])
     net.eval()
     return net, record

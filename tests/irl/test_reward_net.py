@@ -40,3 +40,38 @@ def test_three_linear_layers_and_bad_config():
         RewardNetConfig(hidden=(0,))
     with pytest.raises(ConfigError, match="features must be"):
         net(torch.randn(5, 3, 3))
+
+
+def test_context_input_sees_the_whole_grid():
+    torch.manual_seed(0)
+    net = RewardNet(RewardNetConfig(in_channels=3, hidden=(8, 8), context=True)).eval()
+    assert net.mlp[0].in_features == 6  # each cell's 3 features and the grid's 3 means
+    x = torch.rand(2, 3, 4, 5)
+    y = x.clone()
+    y[:, :, 0, 0] += 1.0  # change one far cell only
+    with torch.no_grad():
+        a, b = net(x), net(y)
+        plain = RewardNet(RewardNetConfig(in_channels=3, hidden=(8, 8)))
+        c, d = plain(x), plain(y)
+    assert not torch.allclose(a[:, 3, 4], b[:, 3, 4])  # with context, another cell's reward moves
+    torch.testing.assert_close(c[:, 3, 4], d[:, 3, 4])  # per cell, it does not
+    # By hand: the same MLP on [phi(s), mean phi].
+    cell = torch.cat([x[0, :, 2, 1], x[0].mean(dim=(1, 2))])
+    torch.testing.assert_close(net(x[0])[2, 1], net.mlp(cell).squeeze())
+    np.testing.assert_allclose(NumpyRewardFunction(net)(x[0].numpy()), net(x[0]).detach().numpy(), atol=1e-5)
+    with pytest.raises(ConfigError, match="context"):
+        RewardNetConfig(context="yes")
+
+
+def test_context_model_round_trips(tmp_path):
+    from solonav.features.grid import LocalGrid
+    from solonav.features.stack import FeatureStack
+    from solonav.irl.train import load_reward_model, save_reward_model
+
+    spec = FeatureStack(LocalGrid(3, 3, 1.0)).spec
+    net = RewardNet(RewardNetConfig(in_channels=len(spec.channels), hidden=(4, 4), context=True)).eval()
+    save_reward_model(tmp_path / "m.pt", net, spec)
+    loaded, record = load_reward_model(tmp_path / "m.pt")
+    assert loaded.config.context and record["reward_net"]["context"] is True
+    x = torch.rand(len(spec.channels), 3, 3)
+    torch.testing.assert_close(loaded(x), net(x))
