@@ -33,6 +33,7 @@ Weights are saved as a plain ``state_dict`` (:func:`save_value_net`) with a JSON
 from __future__ import annotations
 
 import copy
+import hashlib
 import io
 import json
 import math
@@ -677,6 +678,46 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     return net.eval(), record, memory
 
 
+def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig, lookahead: str = "oracle",
+                      seed: int = 0, log: Callable[[str], None] | None = None) -> tuple[nn.Module, dict]:
+    """More RL from saved weights, on the training cases after those the earlier phases used.
+
+    The replay memory starts empty (the earlier run's is not saved); the first validation scores the starting
+    weights, so the kept weights are never worse on validation than those given. The record is the earlier one
+    with this phase appended under ``continued``.
+    """
+    say = log or (lambda message: None)
+    weights = Path(weights)
+    record = json.loads(weights.with_suffix(".json").read_text())
+    kind = record["kind"]
+    phases = [record["reinforcement_learning"], *record.get("continued", [])]
+    start = int(phases[-1]["cases"][1])
+    torch.manual_seed(seed)
+    net = load_value_net(weights, kind)
+
+    def progress(episode: int, result: dict) -> None:
+        say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
+            f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
+
+    run = train_rl(net, rl, start=start, memory=ReplayMemory(rl.capacity), seed=seed,
+                   scenario_options=training_scenario_options(kind), lookahead=lookahead, progress=progress)
+    net.load_state_dict(run.pop("best_state"))
+    best = max(run["evaluations"], key=lambda e: (e["success"], -(e["time"] or math.inf)))
+    digest = hashlib.sha256(weights.read_bytes()).hexdigest()
+    record.setdefault("continued", []).append({
+        **{k: v for k, v in run.items() if k != "losses"}, "config": rl.__dict__, "lookahead": lookahead,
+        "from_sha256": digest, "cases": [start, start + rl.episodes], "kept": best,
+        "losses_every_100": [round(float(np.mean(run["losses"][i:i + 100])), 6)
+                             for i in range(0, len(run["losses"]), 100)]})
+    record["command"] += (f" && python -m solonav.baselines.crowdnav_rl {kind} --continue-from {weights.name} "
+                          f"--rl-episodes {rl.episodes} --epsilon-start {rl.epsilon_start:g} "
+                          f"--epsilon-decay {rl.epsilon_decay:g} --evaluation-interval {rl.evaluation_interval} "
+                          f"--validation-cases {rl.validation_cases} --lookahead {lookahead}")
+    if out is not None:
+        save_value_net(net, out, {k: v for k, v in record.items() if k != "kind"})
+    return net.eval(), record
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import argparse
 
@@ -686,7 +727,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--il-epochs", type=int, default=50)
     parser.add_argument("--il-lr", type=float, default=0.01)
     parser.add_argument("--rl-episodes", type=int, default=10_000, help="0: imitation learning only")
+    parser.add_argument("--epsilon-start", type=float, default=0.5)
     parser.add_argument("--epsilon-decay", type=float, default=4000)
+    parser.add_argument("--continue-from", default=None, metavar="WEIGHTS",
+                        help="more RL from these weights (no IL); their record is extended")
     parser.add_argument("--evaluation-interval", type=int, default=1000)
     parser.add_argument("--validation-cases", type=int, default=100, help="validation cases per evaluation")
     parser.add_argument("--lookahead", choices=LOOKAHEADS, default="oracle",
@@ -696,10 +740,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
-    rl = RLConfig(episodes=args.rl_episodes, epsilon_decay=args.epsilon_decay,
+    rl = RLConfig(episodes=args.rl_episodes, epsilon_start=args.epsilon_start, epsilon_decay=args.epsilon_decay,
                   evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases)
+    log = lambda m: print(m, flush=True)  # noqa: E731
+    if args.continue_from:
+        _, record = continue_training(args.continue_from, args.out, rl, args.lookahead, args.seed, log)
+        print(json.dumps({"command": record["command"], "kept": record["continued"][-1]["kept"]}, indent=2))
+        return 0
     _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
-                                  args.lookahead, args.seed, log=lambda m: print(m, flush=True))
+                                  args.lookahead, args.seed, log=log)
     summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}
     summary["kept"] = record.get("reinforcement_learning", {}).get("kept")
     print(json.dumps(summary, indent=2, sort_keys=True))

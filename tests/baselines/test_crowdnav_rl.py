@@ -337,3 +337,19 @@ def test_train_command_and_policy_from_weights(tmp_path, capsys):
     policy.reset(info())
     cmd = policy.act(observation((0, -4), (0, 0), math.pi / 2, (0, 4), [(2, 0, -1, 0, 0.3)]))
     assert isinstance(cmd, ActionXY) and math.hypot(*cmd) <= 1.0 + 1e-9
+
+
+def test_continue_training_extends_the_record(tmp_path, capsys):
+    first = tmp_path / "cadrl.pt"
+    assert main(["cadrl", "--il-episodes", "2", "--il-epochs", "1", "--rl-episodes", "2", "--evaluation-interval", "2",
+                 "--validation-cases", "1", "--out", str(first)]) == 0
+    more = tmp_path / "more.pt"
+    assert main(["cadrl", "--continue-from", str(first), "--rl-episodes", "2", "--epsilon-start", "0.1",
+                 "--epsilon-decay", "1", "--evaluation-interval", "1", "--validation-cases", "1",
+                 "--out", str(more)]) == 0
+    record = json.loads(more.with_suffix(".json").read_text())
+    phase = record["continued"][0]
+    assert record["kind"] == "cadrl" and phase["cases"] == [4, 6]  # after IL's 0-1 and the first RL's 2-3
+    assert [e["episode"] for e in phase["evaluations"]] == [0, 1, 2] and phase["kept"] in phase["evaluations"]
+    assert "--continue-from cadrl.pt" in record["command"] and load_value_net(more).kind == "cadrl"
+    capsys.readouterr()
