@@ -32,7 +32,7 @@ import numpy as np
 
 from solonav.eval.metrics import EpisodeMetrics, aggregate
 from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
-from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, run_episode
+from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, run_episode, single_thread_torch
 from solonav.utils.io import atomic_write_text
 from solonav.utils.validation import ConfigError, check_in
 
@@ -194,6 +194,7 @@ def _ray_episodes(make_policy: Callable, specs: list[EpisodeSpec], config, addre
 def _run_chunk(make_policy: Callable, specs: list[EpisodeSpec], config) -> list[EpisodeResult]:
     from solonav.sim.world import World
 
+    single_thread_torch()
     world, policy = World(config), make_policy()
     return [run_episode(world, policy, spec) for spec in specs]
 

@@ -64,7 +64,16 @@ def run_episode(world: World, policy: RobotPolicy, spec: EpisodeSpec, *, known_m
 _worker: dict = {}
 
 
+def single_thread_torch() -> None:
+    """One torch thread per worker process: with a worker per core, torch's default of one thread per core
+    oversubscribes the CPUs (a value-network step took several times longer)."""
+    import torch
+
+    torch.set_num_threads(1)
+
+
 def _init_worker(make_world: Callable[[], World], make_policy: Callable[[], RobotPolicy], known_map: bool) -> None:
+    single_thread_torch()
     _worker["world"] = make_world()
     _worker["policy"] = make_policy()
     _worker["known_map"] = known_map
