@@ -99,3 +99,21 @@ def test_features_command_writes_heatmaps(tmp_path, capsys):
     with Image.open(out) as image:
         assert image.format == "PNG" and image.size[0] > 400
     assert main(["features", "--time", "-1", "--out", str(out)]) == 2
+
+
+def test_benchmark_command_prints_the_tables(tmp_path, capsys):
+    out = tmp_path / "bench"
+    args = ["benchmark", "--out", str(out), "--methods", "orca", "--settings", "visible", "--scenarios",
+            "circle_crossing", "--episodes", "2", "--no-table3", "--workers", "1", "--quiet"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "# Table II" in printed and "| ORCA | ours |" in printed and "episodes run 2, reused 0" in printed
+    assert main(args) == 0  # the second run reuses both episodes
+    assert "episodes run 0, reused 2" in capsys.readouterr().out
+    assert main([*args[:-1], "--methods", "teleport"]) == 2
+    assert "--methods must be one of" in capsys.readouterr().err
+
+
+def test_sweep_command_needs_a_grid(tmp_path, capsys):
+    assert main(["sweep", "--data", str(tmp_path), "--out", str(tmp_path / "s")]) == 2
+    assert "--grid NAME=V1,V2" in capsys.readouterr().err
