@@ -80,3 +80,35 @@ def test_aggregate_follows_crowdnav_conventions():
 def test_no_success_gives_null_time():
     out = aggregate([EpisodeMetrics("collision", 5.0, 20, 4.0, 1, -0.05, 2)])
     assert out["nav_time"] is None and out["path_length"] is None
+
+
+def test_episode_sudden_changes_hand_worked():
+    """The robot walks up the y axis at 1 m/s toward (0, 10); grids of 3 x 3 one-metre cells face the goal.
+
+    Person A walks beside the robot, 1 m to its left, and stops dead at frame 6 (a 1 m/s change in 0.25 s = 4 m/s^2,
+    over the 2 m/s^2 threshold): one sudden change inside the robot's grid. Person B does the same 5 m to the
+    side, outside every grid: not counted. A steady walker never counts.
+    """
+    from solonav.eval.metrics import episode_sudden_changes
+
+    steps = 20
+    t = np.arange(steps + 1) * 0.25
+    robot = np.stack([np.zeros(steps + 1), t * 1.0], 1)
+    vel = np.zeros((steps + 1, 3, 2))
+    vel[1:, :, 1] = 1.0
+    vel[6:, 0:2, 1] = 0.0  # A (index 0) and B (index 1) stop at frame 6; C (index 2) keeps walking
+    pos = np.zeros((steps + 1, 3, 2))
+    pos[0] = [[-1.0, 0.0], [-5.0, 0.0], [1.0, 0.0]]
+    for k in range(1, steps + 1):
+        pos[k] = pos[k - 1] + vel[k] * 0.25
+    goals = np.tile(np.array([[-1.0, 50.0], [-5.0, 50.0], [1.0, 50.0]]), (steps + 1, 1, 1))
+    traj = Trajectory(t, robot, np.zeros_like(robot), np.full(steps + 1, np.pi / 2), pos, vel, goals,
+                      np.zeros((steps, 2)), np.full(steps, 1.0), [Event.NOTHING] * steps)
+    assert episode_sudden_changes(traj, np.array([0.0, 10.0])) == 1
+    vel_b_only = vel.copy()
+    vel_b_only[6:, 0, 1] = 1.0  # now only B stops
+    traj.human_vel = vel_b_only
+    assert episode_sudden_changes(traj, np.array([0.0, 10.0])) == 0
+    metrics = episode_metrics(traj, 0.3, np.full(3, 0.3), robot_goal=np.array([0.0, 10.0]))
+    assert metrics.sudden_changes == 0
+    assert aggregate([metrics])["svcr"] == 0.0
