@@ -33,6 +33,7 @@ import numpy as np
 from solonav.eval.metrics import EpisodeMetrics, aggregate
 from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
 from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, run_episode, single_thread_torch
+from solonav.utils.distributed import connect_ray
 from solonav.utils.io import atomic_write_text
 from solonav.utils.validation import ConfigError, check_in
 
@@ -174,16 +175,7 @@ def _metrics(row: dict) -> EpisodeMetrics:
 def _ray_episodes(make_policy: Callable, specs: list[EpisodeSpec], config, address: str,
                   chunk: int = 8) -> Iterator[EpisodeResult]:
     """Run ``specs`` as Ray tasks (``chunk`` episodes each), yielding results as tasks finish."""
-    try:
-        import ray
-    except ImportError as error:  # pragma: no cover - depends on the optional extra
-        raise ConfigError("--ray needs Ray: pip install 'solonav[distributed]'") from error
-    if not ray.is_initialized():
-        if address == "local":
-            ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
+    ray = connect_ray(address)
     task = ray.remote(_run_chunk)
     pending = [task.remote(make_policy, specs[i:i + chunk], config) for i in range(0, len(specs), chunk)]
     while pending:

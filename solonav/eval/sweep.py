@@ -20,6 +20,7 @@ import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
+from solonav.utils.distributed import connect_ray
 from solonav.utils.io import atomic_write_text
 from solonav.utils.validation import ConfigError
 
@@ -129,17 +130,9 @@ def run_sweep(data: str | Path, out: str | Path, grid: Mapping[str, Sequence], *
 
 
 def _ray_sweep(combos: list[dict], data: str, out: str, base: Mapping | None, address: str) -> list[dict]:
-    try:
-        import ray
-        from ray import tune
-    except ImportError as error:  # pragma: no cover - depends on the optional extra
-        raise ConfigError("--ray needs Ray Tune: pip install 'solonav[distributed]'") from error
-    if not ray.is_initialized():
-        if address == "local":
-            ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
+    connect_ray(address, tune=True)
+    from ray import tune
+
     keys = sorted(combos[0])
 
     def trainable(config: dict) -> None:

@@ -8,19 +8,14 @@ import os
 import pytest
 
 from solonav.cli.main import main
-from solonav.demos.recording import DemoDataset
 from solonav.eval.sweep import parse_grid, run_sweep
 from solonav.utils.validation import ConfigError
-from tests.irl.test_train import straight_record
+from tests.irl.test_train import make_small_dataset
 
 
 @pytest.fixture
 def dataset(tmp_path):
-    data = DemoDataset.open(tmp_path / "demos", create=True)
-    for k in range(12):
-        data.add(straight_record(jolt_at=(3 + k) if k % 2 else None, episode_id=f"e{k:02d}"),
-                 "train" if k < 8 else "val")
-    return tmp_path / "demos"
+    return make_small_dataset(tmp_path / "demos", held_out="val", n_train=8)
 
 
 def test_parse_grid():

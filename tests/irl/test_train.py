@@ -107,13 +107,18 @@ def test_all_equal_svcr_is_a_clear_error(tmp_path):
         train(samples, [], SPEC, TrainConfig(steps=2), tmp_path / "m.pt", progress=False)
 
 
-@pytest.fixture
-def small_dataset(tmp_path):
-    dataset = DemoDataset.open(tmp_path / "demos", create=True)
+def make_small_dataset(root, held_out: str = "test", n_train: int = 9):
+    """12 straight-line episodes, every other one with a jolt; the first ``n_train`` train, the rest ``held_out``."""
+    dataset = DemoDataset.open(root, create=True)
     for k in range(12):
         dataset.add(straight_record(jolt_at=(3 + k) if k % 2 else None, episode_id=f"e{k:02d}"),
-                    "train" if k < 9 else "test")
-    return tmp_path / "demos"
+                    "train" if k < n_train else held_out)
+    return root
+
+
+@pytest.fixture
+def small_dataset(tmp_path):
+    return make_small_dataset(tmp_path / "demos")
 
 
 def run_cli(*args, **kwargs):
