@@ -28,6 +28,8 @@ def register(sub) -> None:
     p.add_argument("--hidden", default="32,32", help="hidden layer sizes of the per-cell MLP")
     p.add_argument("--context", action="store_true",
                    help="each cell also sees the grid-wide mean of every feature (a per-scene reward level)")
+    p.add_argument("--scene-bias", action="store_true",
+                   help="add a per-scene reward level from the grid-wide feature means; the planner ignores it")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--checkpoint-every", type=int, default=250)
     p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt after an interruption")
@@ -86,7 +88,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"warning: skipped {problem}", file=sys.stderr)
     config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
                          ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
-                         context=args.context, seed=args.seed, checkpoint_every=args.checkpoint_every)
+                         context=args.context, scene_bias=args.scene_bias, seed=args.seed,
+                         checkpoint_every=args.checkpoint_every)
     digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}".encode())
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     result = train(samples["train"], samples["val"], stack.spec, config, args.out, data_digest=digest.hexdigest(),

@@ -6,6 +6,10 @@ With ``context=True`` each cell's input is its own feature vector joined to the 
 r(s) = f(phi(s), mean_s' phi(s'); theta): the reward may then depend on how crowded the whole grid is, not only
 on the cell. MEDIRL cannot learn such a per-map level (its gradient mu_D - E[mu] sums to zero on every map), so it
 is the trajectory ranking loss that makes use of it.
+
+With ``scene_bias=True`` the reward is r(s) = f(phi(s)) + g(mean_s' phi(s')): a per-cell part and a per-scene
+level from a small MLP g. The planner plans with f alone (:class:`NumpyRewardFunction` evaluates the per-cell MLP
+only): the scene level serves the ranking of demonstrations, not the choice of a path.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ class RewardNetConfig:
     hidden: tuple[int, ...] = (32, 32)
     activation: str = "relu"
     context: bool = False
+    scene_bias: bool = False
 
     @property
     def input_size(self) -> int:
@@ -39,6 +44,8 @@ class RewardNetConfig:
             raise ConfigError(f"reward_net.hidden must be positive integers, got {self.hidden!r}")
         if not isinstance(self.context, bool):
             raise ConfigError(f"reward_net.context must be true or false, got {self.context!r}")
+        if not isinstance(self.scene_bias, bool):
+            raise ConfigError(f"reward_net.scene_bias must be true or false, got {self.scene_bias!r}")
         if self.activation not in ACTIVATIONS:
             raise ConfigError(f"reward_net.activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
 
@@ -63,6 +70,10 @@ class RewardNet(nn.Module):
             layers += [nn.Linear(a, b), ACTIVATIONS[self.config.activation]()]
         layers.append(nn.Linear(sizes[-1], 1))
         self.mlp = nn.Sequential(*layers)
+        if self.config.scene_bias:
+            width = self.config.hidden[0]
+            self.scene = nn.Sequential(nn.Linear(self.config.in_channels, width),
+                                       ACTIVATIONS[self.config.activation](), nn.Linear(width, 1))
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         single = features.dim() == 3
@@ -70,14 +81,20 @@ class RewardNet(nn.Module):
         if x.dim() != 4 or x.shape[1] != self.config.in_channels:
             raise ConfigError(f"features must be [B, {self.config.in_channels}, H, W], got {tuple(features.shape)}")
         x = x.permute(0, 2, 3, 1)
+        scene = x.mean(dim=(1, 2), keepdim=True)
         if self.config.context:
-            x = torch.cat([x, x.mean(dim=(1, 2), keepdim=True).expand_as(x)], dim=-1)
+            x = torch.cat([x, scene.expand_as(x)], dim=-1)
         r = self.mlp(x).squeeze(-1)
+        if self.config.scene_bias:
+            r = r + self.scene(scene).squeeze(-1)
         return r[0] if single else r
 
 
 class NumpyRewardFunction:
-    """The network's forward pass in numpy, for the planner's hot path (no autograd, no torch dispatch)."""
+    """The network's per-cell forward pass in numpy, for the planner's hot path (no autograd, no torch dispatch).
+
+    A ``scene_bias`` network's per-scene level is left out: it is the same on every cell of a grid and only serves
+    ranking (see the module docstring)."""
 
     def __init__(self, net: RewardNet) -> None:
         linears = [m for m in net.mlp if isinstance(m, nn.Linear)]

@@ -49,6 +49,7 @@ class TrainConfig:
     return_gamma: float = 0.95
     hidden: tuple[int, ...] = (32, 32)
     context: bool = False
+    scene_bias: bool = False
     seed: int = 0
     eval_every: int = 100
     checkpoint_every: int = 250
@@ -104,7 +105,7 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
 
     torch.manual_seed(config.seed)
     net = RewardNet(RewardNetConfig(in_channels=len(spec.channels), hidden=tuple(config.hidden),
-                                    context=config.context))
+                                    context=config.context, scene_bias=config.scene_bias))
     optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     ckpt_path = out.with_suffix(out.suffix + ".ckpt")
     start_step, log = 0, []
@@ -214,7 +215,7 @@ def load_reward_model(path: str | Path, expected: FeatureSpec | None = None) -> 
         expected.check_compatible(spec, what=f"model {path.name}")
     cfg = record["reward_net"]
     net = RewardNet(RewardNetConfig(cfg["in_channels"], tuple(cfg["hidden"]), cfg["activation"],
-                                    bool(cfg.get("context", False))))
+                                    bool(cfg.get("context", False)), bool(cfg.get("scene_bias", False))))
     net.load_state_dict(payload["state_dict"])
     net.eval()
     return net, record

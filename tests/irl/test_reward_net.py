@@ -75,3 +75,26 @@ def test_context_model_round_trips(tmp_path):
     assert loaded.config.context and record["reward_net"]["context"] is True
     x = torch.rand(len(spec.channels), 3, 3)
     torch.testing.assert_close(loaded(x), net(x))
+
+
+def test_scene_bias_adds_one_level_per_grid_that_the_planner_leaves_out(tmp_path):
+    from solonav.features.grid import LocalGrid
+    from solonav.features.stack import FeatureStack
+    from solonav.irl.train import load_reward_model, save_reward_model
+
+    torch.manual_seed(0)
+    net = RewardNet(RewardNetConfig(in_channels=3, hidden=(8, 8), scene_bias=True)).eval()
+    x = torch.rand(3, 4, 5)
+    with torch.no_grad():
+        full = net(x)
+        cells = net.mlp(x.permute(1, 2, 0)).squeeze(-1)
+        level = net.scene(x.mean(dim=(1, 2))).squeeze()
+    torch.testing.assert_close(full, cells + level)  # r = f(phi(s)) + g(mean phi), the same g on every cell
+    np.testing.assert_allclose(NumpyRewardFunction(net)(x.numpy()), cells.numpy(), atol=1e-5)  # planner: f only
+    spec = FeatureStack(LocalGrid(3, 3, 1.0)).spec
+    net6 = RewardNet(RewardNetConfig(in_channels=len(spec.channels), hidden=(4, 4), scene_bias=True)).eval()
+    save_reward_model(tmp_path / "m.pt", net6, spec)
+    loaded, _ = load_reward_model(tmp_path / "m.pt")
+    y = torch.rand(len(spec.channels), 3, 3)
+    assert loaded.config.scene_bias
+    torch.testing.assert_close(loaded(y), net6(y))
