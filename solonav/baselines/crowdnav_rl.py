@@ -465,7 +465,7 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
     (momentum 0.9) on the replay memory; the target network is copied every ``rl.target_update_interval``
     episodes. Every ``rl.evaluation_interval`` episodes (and at the end) the greedy policy runs the validation
     cases (also once before the first episode); the weights with the best validation result (success, then
-    time) are kept in the record's ``best_state``. For CADRL pass
+    time) are kept in the record's ``best_state``, that evaluation in ``kept``. For CADRL pass
     ``scenario_options=training_scenario_options("cadrl")`` (one human).
     """
     rl = rl or RLConfig()
@@ -481,17 +481,18 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
     losses: list[float] = []
     evaluations: list[dict] = []
     best: tuple | None = None
+    kept: dict | None = None
     best_state = copy.deepcopy(net.state_dict())
     t0 = time.perf_counter()
 
     def evaluate(episode: int) -> None:
-        nonlocal best, best_state
+        nonlocal best, best_state, kept
         result = {"episode": episode, "seconds": round(time.perf_counter() - t0, 1),
                   **validate(policy, rl.validation_cases, scenario, config, scenario_options)}
         evaluations.append(result)
         score = (result["success"], -(result["time"] or math.inf))
         if best is None or score > best:
-            best = score
+            best, kept = score, result
             best_state = copy.deepcopy(net.state_dict())
             result["best"] = True
         if progress is not None:
@@ -530,7 +531,23 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
             evaluate(episode + 1)
     return {"episodes": rl.episodes, "outcomes": outcomes, "losses": losses,
             "seconds": time.perf_counter() - t0, "memory": len(memory), "evaluations": evaluations,
-            "best_state": best_state}
+            "kept": kept, "best_state": best_state}
+
+
+def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, seed: int, scenario_options: dict,
+              lookahead: str, say: Callable[[str], None]) -> dict:
+    """One RL phase of :func:`train_baseline` or :func:`continue_training`: run it, keep the best weights in
+    ``net``, and return the phase's record (losses averaged per 100 episodes)."""
+    def progress(episode: int, result: dict) -> None:
+        say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
+            f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
+
+    run = train_rl(net, rl, start=start, memory=memory, seed=seed, scenario_options=scenario_options,
+                   lookahead=lookahead, progress=progress)
+    net.load_state_dict(run.pop("best_state"))
+    losses = run.pop("losses")
+    return {**run, "config": rl.__dict__, "lookahead": lookahead, "cases": [start, start + rl.episodes],
+            "losses_every_100": [round(float(np.mean(losses[i:i + 100])), 6) for i in range(0, len(losses), 100)]}
 
 
 # --- saving -----------------------------------------------------------------------------------------------------
@@ -653,20 +670,7 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     if len(data.states):
         memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
     if rl is not None and rl.episodes > 0:
-        def progress(episode: int, result: dict) -> None:
-            say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
-                f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
-
-        run = train_rl(net, rl, start=il_episodes, memory=memory, seed=seed, scenario_options=options,
-                       lookahead=lookahead, progress=progress)
-        net.load_state_dict(run.pop("best_state"))
-        best = max(run["evaluations"], key=lambda e: (e["success"], -(e["time"] or math.inf)),
-                   default=None)
-        record["reinforcement_learning"] = {
-            **{k: v for k, v in run.items() if k != "losses"}, "config": rl.__dict__, "lookahead": lookahead,
-            "cases": [il_episodes, il_episodes + rl.episodes], "kept": best,
-            "losses_every_100": [round(float(np.mean(run["losses"][i:i + 100])), 6)
-                                 for i in range(0, len(run["losses"]), 100)]}
+        record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, options, lookahead, say)
         command += (f" --rl-episodes {rl.episodes} --epsilon-decay {rl.epsilon_decay:g} "
                     f"--evaluation-interval {rl.evaluation_interval} --validation-cases {rl.validation_cases} "
                     f"--lookahead {lookahead}")
@@ -695,20 +699,10 @@ def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig,
     torch.manual_seed(seed)
     net = load_value_net(weights, kind)
 
-    def progress(episode: int, result: dict) -> None:
-        say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
-            f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
-
-    run = train_rl(net, rl, start=start, memory=ReplayMemory(rl.capacity), seed=seed,
-                   scenario_options=training_scenario_options(kind), lookahead=lookahead, progress=progress)
-    net.load_state_dict(run.pop("best_state"))
-    best = max(run["evaluations"], key=lambda e: (e["success"], -(e["time"] or math.inf)))
-    digest = hashlib.sha256(weights.read_bytes()).hexdigest()
-    record.setdefault("continued", []).append({
-        **{k: v for k, v in run.items() if k != "losses"}, "config": rl.__dict__, "lookahead": lookahead,
-        "from_sha256": digest, "cases": [start, start + rl.episodes], "kept": best,
-        "losses_every_100": [round(float(np.mean(run["losses"][i:i + 100])), 6)
-                             for i in range(0, len(run["losses"]), 100)]})
+    phase = _rl_phase(net, rl, start, ReplayMemory(rl.capacity), seed, training_scenario_options(kind), lookahead,
+                      say)
+    phase["from_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
+    record.setdefault("continued", []).append(phase)
     record["command"] += (f" && python -m solonav.baselines.crowdnav_rl {kind} --continue-from {weights.name} "
                           f"--rl-episodes {rl.episodes} --epsilon-start {rl.epsilon_start:g} "
                           f"--epsilon-decay {rl.epsilon_decay:g} --evaluation-interval {rl.evaluation_interval} "
