@@ -221,7 +221,8 @@ class BenchmarkConfig:
             raise ConfigError("methods, settings and scenarios must each name at least one")
 
 
-def world_config(setting: str, scenario: str):
+def world_config(setting: str):
+    """CrowdNav's world (5 ORCA humans, holonomic robot) with the robot visible or not."""
     from solonav.sim.robot import RobotConfig
     from solonav.sim.world import WorldConfig
 
@@ -267,7 +268,7 @@ def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
         if not missing:
             continue
         factory = policy_factory(method.policy, **method.options_for(setting))
-        wc = world_config(setting, scenario)
+        wc = world_config(setting)
         if config.ray_address:
             results: Iterable[EpisodeResult] = _ray_episodes(factory, missing, wc, config.ray_address)
         else:
@@ -378,7 +379,7 @@ def write_figure5(config: BenchmarkConfig, out: Path) -> Path | None:
     scenario = "circle_crossing" if "circle_crossing" in config.scenarios else config.scenarios[0]
     setting = "visible" if "visible" in config.settings else config.settings[0]
     methods = default_methods()
-    wc = world_config(setting, scenario)
+    wc = world_config(setting)
     spec = EpisodeSpec(scenario, config.split, config.figure_index)
     trajectories, outcomes = {}, {}
     for key in config.methods:
@@ -407,10 +408,11 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     sample pairs. The planners' SVCR is their closed-loop SVCR on circle crossing, robot visible (Table II).
     """
     from solonav.demos.collect import collect
+    from solonav.demos.recording import DemoDataset
     from solonav.eval.ranking import SPLITS, dataset_svcr, evaluate_reward_model
 
     demos = out / "demos"
-    if not (demos / "manifest.json").exists() or _demo_count(demos) < len(DEMONSTRATORS) * config.demo_cases:
+    if len(DemoDataset.open(demos, create=True).entries) < len(DEMONSTRATORS) * config.demo_cases:
         log(f"recording {len(DEMONSTRATORS)} x {config.demo_cases} demonstrations on test cases into {demos}")
         for name in DEMONSTRATORS:
             collect(name, "circle_crossing", config.demo_cases, demos, split="test", progress=False,
@@ -450,13 +452,6 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
 
 def _pct(value) -> str:
     return "-" if value is None else f"{100 * value:.1f}%"
-
-
-def _demo_count(root: Path) -> int:
-    try:
-        return len(json.loads((root / "manifest.json").read_text()).get("episodes", []))
-    except (OSError, ValueError):
-        return 0
 
 
 def parse_list(name: str, text: str | Sequence[str], allowed: Iterable[str]) -> tuple[str, ...]:
