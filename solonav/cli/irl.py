@@ -40,6 +40,13 @@ def register(sub) -> None:
     p.add_argument("--model", required=True)
     p.add_argument("--data", required=True)
     p.add_argument("--split", default="test", choices=("train", "val", "test"))
+    p.add_argument("--compare", action="append", default=[], metavar="MODEL",
+                   help="another reward model (repeatable): adds each accuracy and the difference --model - MODEL, "
+                        "with intervals from a paired bootstrap over episodes")
+    p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples for the intervals")
+    p.add_argument("--cluster", choices=("case", "episode"), default="case",
+                   help="what the bootstrap resamples: scenes (one CrowdNav case, every demonstrator) or episodes")
+    p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_irl)
 
@@ -99,14 +106,38 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval_irl(args: argparse.Namespace) -> int:
-    from solonav.eval.ranking import evaluate_reward_model
+    from solonav.eval.ranking import compare_reward_models, evaluate_reward_model
 
     out = evaluate_reward_model(args.model, args.data, (args.split,))
+    models = {args.model: args.model}
+    for other in args.compare:
+        if other in models:
+            raise ConfigError(f"--compare: {other!r} is given twice (or is --model itself)")
+        models[other] = other
+    boot = compare_reward_models(models, args.data, (args.split,), cluster=args.cluster, resamples=args.bootstrap,
+                                 seed=args.seed)
+    out["ranking_accuracy_ci"] = boot["models"][args.model]["ci"]
+    out["bootstrap"] = {k: boot[k] for k in ("cluster", "clusters", "resamples", "level", "seed")}
+    if args.compare:
+        out["compared"] = {name: boot["models"][name] for name in args.compare}
+        out["differences"] = boot["differences"]
     if args.json:
         print(json.dumps(out, indent=2))
-    else:
-        for key, value in out.items():
+        return 0
+    for key, value in out.items():
+        if key not in ("compared", "differences", "ranking_accuracy_ci", "bootstrap"):
             print(f"{key:<18} {value}")
+    level = round(100 * boot["level"])
+    low, high = out["ranking_accuracy_ci"]
+    print(f"{'accuracy ' + str(level) + '% CI':<18} [{100 * low:.1f}, {100 * high:.1f}] % "
+          f"(bootstrap over {boot['clusters']} {boot['cluster']}s)")
+    for name, figures in out.get("compared", {}).items():
+        low, high = figures["ci"]
+        print(f"{name}: accuracy {100 * figures['accuracy']:.1f} % [{100 * low:.1f}, {100 * high:.1f}]")
+    for name, figures in out.get("differences", {}).items():
+        low, high = figures["ci"]
+        print(f"{name}: {100 * figures['value']:+.1f} points [{100 * low:+.1f}, {100 * high:+.1f}], "
+              f"positive in {100 * figures['share_positive']:.2f} % of resamples")
     return 0
 
 

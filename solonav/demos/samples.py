@@ -32,6 +32,7 @@ class DemoSample:
     demonstrator: str
     t_start: int
     t_end: int
+    case: str = ""  # the scene the episode was played in (scenario, CrowdNav split, index): shared by demonstrators
 
 
 def cells_along(grid: LocalGrid, pose: GridPose, points: np.ndarray, diagonals: bool = False) -> list[int]:
@@ -70,6 +71,17 @@ def cells_along(grid: LocalGrid, pose: GridPose, points: np.ndarray, diagonals: 
     return [r * grid.cols + c for r, c in path]
 
 
+def episode_case(record: EpisodeRecord) -> str:
+    """The scene an episode was played in: every demonstrator of one CrowdNav case shares it (its people and goal
+    are the same at the start), so its demonstrations are not independent of each other."""
+    meta = record.meta
+    if "index" not in meta:
+        return record.episode_id
+    options = meta.get("scenario_options") or {}
+    extra = "".join(f"-{k}={options[k]}" for k in sorted(options))
+    return f"{meta.get('scenario', '?')}-{meta.get('split', '?')}-{int(meta['index']):05d}{extra}"
+
+
 def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
                     frame: str = "goal", diagonals: bool = False, tracker_range: float | None = None,
                     min_cells: int = 2) -> list[DemoSample]:
@@ -98,7 +110,8 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
         if len(path) >= min_cells:
             samples.append(DemoSample(stack.compute(inputs), np.array(path, dtype=np.int64),
                                       svcr(count, length, svcr_config), int(count), length, record.episode_id,
-                                      str(record.meta.get("demonstrator", {}).get("name", "?")), t0, t_exit))
+                                      str(record.meta.get("demonstrator", {}).get("name", "?")), t0, t_exit,
+                                      episode_case(record)))
     return samples
 
 

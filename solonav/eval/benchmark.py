@@ -405,11 +405,13 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
 
     The demonstrations are recorded afresh on CrowdNav *test* cases (seeds 1000+, never used in training), every
     scripted demonstrator on the first ``demo_cases`` of them, robot visible; accuracy is over all their distinct
-    sample pairs. The planners' SVCR is their closed-loop SVCR on circle crossing, robot visible (Table II).
+    sample pairs, with 95 % intervals (and the T-DIRL - DIRL margin's) from a paired bootstrap over the cases
+    (:func:`solonav.eval.ranking.compare_reward_models`). The planners' SVCR is their closed-loop SVCR on circle
+    crossing, robot visible (Table II). Returns {"methods": rows, "margin": difference}.
     """
     from solonav.demos.collect import collect
     from solonav.demos.recording import DemoDataset
-    from solonav.eval.ranking import SPLITS, dataset_svcr, evaluate_reward_model
+    from solonav.eval.ranking import SPLITS, compare_reward_models, dataset_svcr, evaluate_reward_model
 
     demos = out / "demos"
     if len(DemoDataset.open(demos, create=True).entries) < len(DEMONSTRATORS) * config.demo_cases:
@@ -420,11 +422,14 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     models = _models_dir()
     closed_loop = {(r["method"]): r for r in rows if r["scenario"] == "circle_crossing" and r["setting"] == "visible"}
     table = {}
-    for key, label, model in (("solo", "SoLo T-DIRL", models / "solo_tdirl.pt"),
-                              ("solo-dirl", "SoLo DIRL", models / "solo_dirl.pt")):
+    shipped = {"SoLo T-DIRL": ("solo", models / "solo_tdirl.pt"), "SoLo DIRL": ("solo-dirl", models / "solo_dirl.pt")}
+    boot = compare_reward_models({label: path for label, (_, path) in shipped.items()}, demos, SPLITS)
+    for label, (key, model) in shipped.items():
         ranking = evaluate_reward_model(model, demos, SPLITS)
-        table[label] = {"accuracy": ranking["ranking_accuracy"], "pairs": ranking.get("pairs"),
+        table[label] = {"accuracy": ranking["ranking_accuracy"], "accuracy_ci": boot["models"][label]["ci"],
+                        "pairs": ranking.get("pairs"),
                         "svcr": closed_loop[key]["svcr"] if key in closed_loop else None}
+    margin = boot["differences"]["SoLo T-DIRL - SoLo DIRL"]
     human = dataset_svcr(demos)
     table["Human"] = {"accuracy": None, "pairs": None, "svcr": human["svcr"], "episodes": human["episodes"]}
     md = io.StringIO()
@@ -432,26 +437,38 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     md.write(f"Accuracy: held-out pairs of {human['episodes']} demonstrations recorded on CrowdNav test cases "
              f"0-{config.demo_cases - 1} by {len(DEMONSTRATORS)} scripted demonstrators (a pair is correct when "
              "the one with the higher SVCR gets the lower discounted reward). SVCR: the planners in closed loop "
-             "(circle crossing, robot visible, Table II); Human: the demonstrations, measured the same way.\n\n")
-    md.write("| method | accuracy (ours) | SVCR (ours) | accuracy (paper) | SVCR (paper) |\n|---|---|---|---|---|\n")
+             "(circle crossing, robot visible, Table II); Human: the demonstrations, measured the same way. "
+             f"Intervals: 95 % from a paired bootstrap over the {boot['clusters']} test cases, each with all its "
+             f"demonstrations ({boot['resamples']} resamples).\n\n")
+    md.write("| method | accuracy (ours) | 95 % interval | SVCR (ours) | accuracy (paper) | SVCR (paper) |\n"
+             "|---|---|---|---|---|---|\n")
     for label, figures in table.items():
         paper = PAPER_TABLE_III.get(label, {})
-        md.write(f"| {label} | {_pct(figures['accuracy'])} | {_fmt(figures['svcr'], 4)} | "
+        ci = figures.get("accuracy_ci")
+        md.write(f"| {label} | {_pct(figures['accuracy'])} | {_pct_interval(ci)} | {_fmt(figures['svcr'], 4)} | "
                  f"{_pct(paper.get('accuracy'))} | {_fmt(paper.get('svcr'), 4)} |\n")
+    md.write(f"\nT-DIRL - DIRL: {100 * margin['value']:+.1f} points, 95 % interval "
+             f"[{100 * margin['ci'][0]:+.1f}, {100 * margin['ci'][1]:+.1f}] (paper: +21.8).\n")
     atomic_write_text(out / "table3.md", md.getvalue())
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(["method", "accuracy", "pairs", "svcr", "paper_accuracy", "paper_svcr"])
+    writer.writerow(["method", "accuracy", "accuracy_low", "accuracy_high", "pairs", "svcr", "paper_accuracy",
+                     "paper_svcr"])
     for label, figures in table.items():
         paper = PAPER_TABLE_III.get(label, {})
-        writer.writerow([label, figures["accuracy"], figures["pairs"], figures["svcr"], paper.get("accuracy"),
-                         paper.get("svcr")])
+        low, high = figures.get("accuracy_ci") or (None, None)
+        writer.writerow([label, figures["accuracy"], low, high, figures["pairs"], figures["svcr"],
+                         paper.get("accuracy"), paper.get("svcr")])
     atomic_write_text(out / "table3.csv", buffer.getvalue())
-    return table
+    return {"methods": table, "margin": margin}
 
 
 def _pct(value) -> str:
     return "-" if value is None else f"{100 * value:.1f}%"
+
+
+def _pct_interval(interval) -> str:
+    return "-" if interval is None else f"[{100 * interval[0]:.1f}, {100 * interval[1]:.1f}]"
 
 
 def parse_list(name: str, text: str | Sequence[str], allowed: Iterable[str]) -> tuple[str, ...]:

@@ -11,20 +11,18 @@ from pathlib import Path
 
 import numpy as np
 
-from solonav.utils.validation import ConfigError
+from solonav.utils.validation import ConfigError, check_in
 
 SPLITS = ("train", "val", "test")
 
 
-def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",)) -> dict:
-    """A reward model's ranking accuracy and per-move likelihood on the samples of a dataset's ``splits``."""
+def _model_samples(model_path: str | Path, data: str | Path, splits: Sequence[str]):
+    """The model, its record and the dataset's samples of ``splits`` cut on the model's own grid."""
     from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
     from solonav.features import FeatureStack, LocalGrid
     from solonav.features.stack import FeatureSpec
-    from solonav.irl.medirl import SampleBatch, distinct_pairs
-    from solonav.irl.train import _evaluate, load_reward_model
-    from solonav.mdp import GridMDP
+    from solonav.irl.train import load_reward_model
 
     for split in splits:
         if split not in SPLITS:
@@ -38,13 +36,116 @@ def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequ
     samples = [s for split in splits for s in per_split[split]]
     if not samples:
         raise ConfigError(f"no {'/'.join(splits)} samples in {data}")
+    return net, record, stack, samples, dataset
+
+
+def _return_gamma(record: dict) -> float:
+    return (record.get("train_config") or {}).get("return_gamma", 0.95)
+
+
+def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",)) -> dict:
+    """A reward model's ranking accuracy and per-move likelihood on the samples of a dataset's ``splits``."""
+    from solonav.irl.medirl import SampleBatch, distinct_pairs
+    from solonav.irl.train import _evaluate
+    from solonav.mdp import GridMDP
+
+    net, record, stack, samples, dataset = _model_samples(model_path, data, splits)
     batch = SampleBatch.from_samples(samples)
-    gamma = (record.get("train_config") or {}).get("return_gamma", 0.95)
-    out = _evaluate(net, GridMDP(stack.grid.rows, stack.grid.cols), batch, distinct_pairs(batch.svcr.numpy()), gamma)
+    out = _evaluate(net, GridMDP(stack.grid.rows, stack.grid.cols), batch, distinct_pairs(batch.svcr.numpy()),
+                    _return_gamma(record))
     out.update(model=str(model_path), split="+".join(splits),
                ranking=(record.get("train_config") or {}).get("ranking"),
                mean_svcr=float(np.mean(batch.svcr.numpy())), skipped_files=len(dataset.problems))
     return out
+
+
+def weighted_pair_accuracy(returns: np.ndarray, svcr: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Ranking accuracy over the pairs of a multiset of samples in which sample k appears ``weights[..., k]``
+    times: sum_{i<j} w_i w_j correct_ij / sum_{i<j} w_i w_j distinct_ij, for every row of ``weights`` at once.
+
+    Copies of one sample have equal SVCR, so they never pair; with all weights 1 this is :func:`pair_accuracy`
+    over :func:`distinct_pairs`. NaN where a row has no pair of distinct SVCR. Memory: two m x m matrices.
+    """
+    returns, svcr = np.asarray(returns, dtype=float), np.asarray(svcr, dtype=float)
+    w = np.atleast_2d(np.asarray(weights, dtype=float))
+    worse_i = svcr[:, None] > svcr[None, :]
+    distinct = (svcr[:, None] != svcr[None, :]).astype(float)
+    # Ordered pairs (i, j) with i the worse one: correct when R_i < R_j. Each unordered pair counts once.
+    correct = (worse_i & (returns[:, None] < returns[None, :])).astype(float)
+    pairs = 0.5 * np.einsum("bi,ij,bj->b", w, distinct, w)
+    right = np.einsum("bi,ij,bj->b", w, correct, w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(pairs > 0, right / pairs, np.nan)
+
+
+def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray], groups: dict[str, list[str]],
+                      *, resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
+    """Ranking accuracy of several reward models with percentile intervals from a paired cluster bootstrap.
+
+    ``groups[name][k]`` labels the cluster of model ``name``'s sample k (its episode, or its case). Samples of one
+    cluster are not independent, so whole clusters are resampled (with replacement), the same draw for every
+    model; each model's samples may come from its own grid. Returns each model's accuracy and interval, and for
+    every model after the first the difference (first - it) with its interval.
+    """
+    names = list(returns)
+    if not names:
+        raise ConfigError("bootstrap_ranking needs at least one model")
+    if not isinstance(resamples, int) or resamples < 1:
+        raise ConfigError(f"resamples must be a positive integer, got {resamples!r}")
+    if not 0 < level < 1:
+        raise ConfigError(f"level must be in (0, 1), got {level!r}")
+    ids = sorted({g for name in names for g in groups[name]})
+    index = {e: k for k, e in enumerate(ids)}
+    draws = np.random.default_rng(seed).integers(len(ids), size=(resamples, len(ids)))
+    counts = np.zeros((resamples, len(ids)))
+    np.add.at(counts, (np.arange(resamples)[:, None], draws), 1.0)
+    point, boot = {}, {}
+    for name in names:
+        cluster = np.array([index[g] for g in groups[name]], dtype=int)
+        point[name] = float(weighted_pair_accuracy(returns[name], svcr[name], np.ones(len(cluster)))[0])
+        boot[name] = weighted_pair_accuracy(returns[name], svcr[name], counts[:, cluster])
+    tail = 100 * (1 - level) / 2
+
+    def interval(values: np.ndarray) -> list[float]:
+        finite = values[np.isfinite(values)]
+        return [float(np.percentile(finite, tail)), float(np.percentile(finite, 100 - tail))] if len(finite) else \
+            [float("nan"), float("nan")]
+
+    out = {"clusters": len(ids), "resamples": resamples, "level": level, "seed": seed,
+           "models": {n: {"accuracy": point[n], "ci": interval(boot[n])} for n in names}, "differences": {}}
+    first = names[0]
+    for name in names[1:]:
+        diff = boot[first] - boot[name]
+        out["differences"][f"{first} - {name}"] = {"value": point[first] - point[name], "ci": interval(diff),
+                                                   "share_positive": float(np.mean(diff[np.isfinite(diff)] > 0))}
+    return out
+
+
+CLUSTERS = ("case", "episode")
+
+
+def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",), *,
+                          cluster: str = "case", resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
+    """:func:`bootstrap_ranking` for reward model files ({name: path}) on one dataset's ``splits``.
+
+    ``cluster="case"`` (default) resamples scenes: the demonstrations of one CrowdNav case by different
+    demonstrators share its people and goal, so they are not independent; "episode" resamples demonstrations.
+    """
+    check_in("cluster", cluster, CLUSTERS)
+    import torch
+
+    from solonav.irl.medirl import SampleBatch, discounted_returns
+
+    returns, svcr, groups = {}, {}, {}
+    for name, path in models.items():
+        net, record, _, samples, _ = _model_samples(path, data, splits)
+        batch = SampleBatch.from_samples(samples)
+        with torch.no_grad():
+            returns[name] = discounted_returns(net(batch.features), batch, _return_gamma(record)).numpy()
+        svcr[name] = batch.svcr.numpy()
+        groups[name] = [s.case if cluster == "case" else s.episode_id for s in samples]
+    out = bootstrap_ranking(returns, svcr, groups, resamples=resamples, seed=seed, level=level)
+    return {"cluster": cluster, **out}
 
 
 def dataset_svcr(data: str | Path, splits: Sequence[str] = SPLITS) -> dict:

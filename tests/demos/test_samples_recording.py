@@ -101,3 +101,19 @@ def test_split_assignment_is_reproducible_and_proportionate():
     splits = [assign_split(i, seed=3) for i in range(2000)]
     assert splits == [assign_split(i, seed=3) for i in range(2000)]
     assert 0.65 < splits.count("train") / 2000 < 0.75 and 0.1 < splits.count("test") / 2000 < 0.2
+
+
+def test_samples_name_their_case_so_demonstrators_of_one_scene_share_it():
+    def record(name: str, index: int, **options):
+        r = straight_record(episode_id=f"{name}-{index}")
+        r.meta.update(scenario="circle_crossing", split="train", index=index, scenario_options=options,
+                      demonstrator={"name": name})
+        return r
+
+    stack = FeatureStack(GRID)
+    case = {segment_episode(r, stack)[0].case for r in (record("careful", 3), record("hurried", 3))}
+    assert case == {"circle_crossing-train-00003"}
+    assert segment_episode(record("careful", 4), stack)[0].case == "circle_crossing-train-00004"
+    crowded = segment_episode(record("careful", 3, human_num=10), stack)[0]
+    assert crowded.case == "circle_crossing-train-00003-human_num=10"
+    assert segment_episode(straight_record(), stack)[0].case == "e0"  # no case recorded: the episode is its own

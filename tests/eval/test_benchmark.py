@@ -91,12 +91,16 @@ def test_benchmark_config_names_bad_values(tmp_path):
 def test_table3_ranks_fresh_test_demonstrations(tmp_path):
     summary = run_benchmark(small(tmp_path, episodes=1, methods=("solo", "solo-dirl"), settings=("visible",),
                                   table3=True, demo_cases=1), log=lambda m: None)
-    table = summary["table3"]
+    table, margin = summary["table3"]["methods"], summary["table3"]["margin"]
     assert set(table) == {"SoLo T-DIRL", "SoLo DIRL", "Human"}
     assert 0.0 <= table["SoLo T-DIRL"]["accuracy"] <= 1.0 and table["SoLo T-DIRL"]["pairs"] > 0
+    low, high = table["SoLo T-DIRL"]["accuracy_ci"]
+    assert low <= table["SoLo T-DIRL"]["accuracy"] <= high
+    assert margin["value"] == pytest.approx(table["SoLo T-DIRL"]["accuracy"] - table["SoLo DIRL"]["accuracy"])
     assert table["Human"]["episodes"] == 8  # one test case for each of the 8 demonstrators
     text = (tmp_path / "bench" / "table3.md").read_text()
     assert "| SoLo T-DIRL |" in text and "60.6%" in text  # the paper's figure beside ours
+    assert "T-DIRL - DIRL:" in text and "95 % interval" in text
 
 
 def test_benchmark_on_a_local_ray_instance_matches_processes(tmp_path, ray_local):

@@ -153,5 +153,15 @@ def test_eval_irl_command(tmp_path, small_dataset):
     out = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--json", check=True)
     result = json.loads(out.stdout)
     assert {"ranking_accuracy", "pairs", "nll_per_move", "samples"} <= set(result)
+    low, high = result["ranking_accuracy_ci"]
+    assert low <= result["ranking_accuracy"] <= high
+    run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "d.pt"), "--steps", "20", "--quiet",
+            "--no-ranking", check=True)
+    both = json.loads(run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--compare", str(tmp_path / "d.pt"),
+                              "--data", str(small_dataset), "--json", "--bootstrap", "200", check=True).stdout)
+    diff = both["differences"][f"{tmp_path / 'm.pt'} - {tmp_path / 'd.pt'}"]
+    other = both["compared"][str(tmp_path / "d.pt")]["accuracy"]
+    assert diff["value"] == pytest.approx(both["ranking_accuracy"] - other)
+    assert diff["ci"][0] <= diff["value"] <= diff["ci"][1]
     bad = run_cli("eval-irl", "--model", str(tmp_path / "nope.pt"), "--data", str(small_dataset))
     assert bad.returncode == 2 and "does not exist" in bad.stderr

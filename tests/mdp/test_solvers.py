@@ -227,3 +227,22 @@ def test_fast_grid_planner_heads_for_the_best_cell():
         plan_on_grid(reward, (5, 0))
     with pytest.raises(ConfigError, match="NaN"):
         plan_on_grid(np.full((2, 2), np.nan), (0, 0))
+
+
+@pytest.mark.parametrize("gamma", [1.0, 0.9])
+def test_fast_grid_planner_ignores_the_reward_level(gamma):
+    """Every plan is horizon + 1 cells long (staying counts), so a per-map constant c adds the same
+    c * sum_t gamma^t to every plan: the path cannot change and the values shift by exactly that."""
+    from solonav.mdp.planning import plan_on_grid
+
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        height, width = (int(n) for n in rng.integers(2, 8, size=2))
+        reward = rng.normal(size=(height, width))
+        start = (int(rng.integers(height)), int(rng.integers(width)))
+        level = float(rng.choice([-5.0, -0.5, 0.75, 4.0]))
+        base, shifted = plan_on_grid(reward, start, gamma=gamma), plan_on_grid(reward + level, start, gamma=gamma)
+        assert shifted.path == base.path
+        horizon = height + width
+        np.testing.assert_allclose(shifted.value - base.value, level * sum(gamma**t for t in range(horizon + 1)),
+                                   atol=1e-9)

@@ -1,0 +1,170 @@
+"""How wide can T-DIRL's ranking margin over DIRL be on our demonstrations?  (docs/irl.md, "The margin")
+
+    .venv/bin/python scripts/irl_margin_study.py --data out/irl60/demos [--episodes 100] [--json out/margin.json]
+
+Four measurements on one dataset (3 x 3 cells of 1 m, the training defaults, seed 0 unless said):
+
+1. ceiling: rankers trained *directly* on the SVCR pairs from everything a sample holds (its 54 feature values,
+   its cell visits, its length, the features summed along its path), linear and a 2-layer MLP, picked on
+   validation. No reward along a path can use more than this, so their test accuracy bounds any reward's.
+2. mixes: T-DIRL against DIRL trained on subsets of the demonstrators (the margin as the mix changes).
+3. level: held-out accuracy of the trained T-DIRL and DIRL rewards with a constant c added to every cell. MEDIRL
+   never sees c (mu_D - E[mu] sums to zero on every map), the ranking does, and the planner ignores it.
+4. scene bias: `--scene-bias` networks over ranking weights, their held-out accuracy, and how the planner does with
+   them on the first ``--episodes`` visible validation cases.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from solonav.demos.recording import DemoDataset
+from solonav.demos.samples import load_samples
+from solonav.features import FeatureStack, LocalGrid
+from solonav.irl.medirl import SampleBatch, discounted_returns, distinct_pairs, pair_accuracy
+from solonav.irl.train import TrainConfig, train
+from solonav.utils.io import atomic_write_text
+
+GOOD = ("careful", "timid", "sf_polite")
+BAD = ("hurried", "reckless", "sf_pushy")
+GAMMA = TrainConfig().return_gamma
+
+
+def accuracy(scores: np.ndarray, samples: list) -> float:
+    svcr = np.array([s.svcr for s in samples])
+    return 100.0 * pair_accuracy(scores, svcr, distinct_pairs(svcr))
+
+
+def returns(net, samples: list, level: float = 0.0) -> np.ndarray:
+    batch = SampleBatch.from_samples(samples)
+    with torch.no_grad():
+        return discounted_returns(net(batch.features) + level, batch, GAMMA).numpy()
+
+
+def sample_vectors(samples: list) -> torch.Tensor:
+    rows = []
+    for s in samples:
+        visits = np.bincount(s.path, minlength=s.features[0].size).astype(float)
+        along = (s.features.reshape(len(s.features), -1) * (visits > 0)).sum(axis=1)
+        rows.append(np.concatenate([s.features.ravel(), visits, [len(s.path)], along]))
+    return torch.tensor(np.array(rows), dtype=torch.float32)
+
+
+def supervised_ranker(splits: dict, hidden: int, seed: int, steps: int = 3000) -> dict:
+    """A ranker of whole samples trained on the training pairs with the ranking loss itself; best on validation."""
+    x = {k: sample_vectors(v) for k, v in splits.items()}
+    mean, std = x["train"].mean(0), x["train"].std(0) + 1e-6
+    x = {k: (v - mean) / std for k, v in x.items()}
+    svcr = np.array([s.svcr for s in splits["train"]])
+    pairs = distinct_pairs(svcr)
+    torch.manual_seed(seed)
+    width = x["train"].shape[1]
+    model = (torch.nn.Sequential(torch.nn.Linear(width, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, hidden),
+                                 torch.nn.ReLU(), torch.nn.Linear(hidden, 1)) if hidden else torch.nn.Linear(width, 1))
+    optimizer = torch.optim.Adam(model.parameters(), lr=1e-3, weight_decay=1e-3)
+    best = {"val": -1.0}
+    for step in range(steps):
+        chosen = pairs[np.random.default_rng([seed, step]).integers(len(pairs), size=256)]
+        score = model(x["train"]).squeeze(-1)
+        i, j = torch.from_numpy(chosen[:, 0]), torch.from_numpy(chosen[:, 1])
+        i_better = torch.from_numpy(svcr[chosen[:, 0]] < svcr[chosen[:, 1]])
+        loss = F.softplus(torch.where(i_better, score[j] - score[i], score[i] - score[j])).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        if (step + 1) % 250 == 0:
+            with torch.no_grad():
+                scores = {k: model(v).squeeze(-1).numpy() for k, v in x.items()}
+            val = accuracy(scores["val"], splits["val"])
+            if val > best["val"]:
+                best = {"train": accuracy(scores["train"], splits["train"]), "val": val,
+                        "test": accuracy(scores["test"], splits["test"]), "step": step + 1}
+    return best
+
+
+def fit(splits: dict, spec, out: Path, **config) -> tuple[object, dict]:
+    result = train(splits["train"], splits["val"], spec, TrainConfig(**config), out, progress=False)
+    return result.net, {"val": 100.0 * result.metrics["val_ranking_accuracy"],
+                        "test": accuracy(returns(result.net, splits["test"]), splits["test"])}
+
+
+def closed_loop(model: Path, episodes: int) -> dict:
+    """The SoLo planner with ``model`` on the first visible validation cases (circle crossing)."""
+    import dataclasses
+
+    from solonav.eval.metrics import aggregate
+    from solonav.eval.runner import EpisodeSpec, run_episodes
+    from solonav.policies import policy_factory
+    from solonav.sim.world import WorldConfig
+
+    config = WorldConfig()
+    config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=True))
+    specs = [EpisodeSpec("circle_crossing", "val", i) for i in range(episodes)]
+    summary = aggregate([r.metrics for r in run_episodes(policy_factory("solo", model=str(model)), specs, config)])
+    return {k: summary[k] for k in ("success_rate", "timeout_rate", "nav_time", "invasion_rate", "svcr")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="demonstration dataset (scripts/irl_pipeline.sh)")
+    parser.add_argument("--episodes", type=int, default=100, help="validation cases for the closed-loop runs")
+    parser.add_argument("--json", default=None, help="also write every figure to this JSON file")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)  # as `solonav train`: the same figures as the shipped models' runs
+    stack = FeatureStack(LocalGrid(3, 3, 1.0))
+    splits = load_samples(DemoDataset.open(args.data), stack)
+    report: dict = {"data": args.data, "samples": {k: len(v) for k, v in splits.items()}}
+    tmp = Path(tempfile.mkdtemp(prefix="margin-"))
+
+    print("## 1. ceiling: rankers trained directly on the pairs (train / val / test %)")
+    report["ceiling"] = {}
+    for name, hidden in (("linear", 0), ("mlp64", 64)):
+        for seed in (0, 1):
+            best = supervised_ranker(splits, hidden, seed)
+            report["ceiling"][f"{name} seed {seed}"] = best
+            print(f"{name:7s} seed {seed}: {best['train']:.1f} / {best['val']:.1f} / {best['test']:.1f}", flush=True)
+
+    print("## 2. demonstrator mixes: T-DIRL vs DIRL (val / test %)")
+    report["mixes"] = {}
+    everyone = sorted({s.demonstrator for s in splits["train"]})
+    for label, names in (("all 8", everyone), ("3 good", GOOD), ("3 bad", BAD), ("3 bad + careful", (*BAD, "careful"))):
+        subset = {k: [s for s in v if s.demonstrator in names] for k, v in splits.items()}
+        row = {m: fit(subset, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")[1] for m in ("tdirl", "dirl")}
+        report["mixes"][label] = row
+        print(f"{label:16s} T-DIRL {row['tdirl']['val']:.1f} / {row['tdirl']['test']:.1f}   "
+              f"DIRL {row['dirl']['val']:.1f} / {row['dirl']['test']:.1f}", flush=True)
+
+    print("## 3. reward level: held-out test accuracy with c added to every cell")
+    levels = (-3.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0)
+    report["level"] = {}
+    for m in ("tdirl", "dirl"):
+        net, _ = fit(splits, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")
+        row = {c: accuracy(returns(net, splits["test"], c), splits["test"]) for c in levels}
+        report["level"][m] = row
+        print(f"{m:6s} " + "  ".join(f"{c:+.1f}: {a:.1f}" for c, a in row.items()), flush=True)
+
+    print(f"## 4. scene bias: accuracy (val / test %) and the planner on {args.episodes} visible validation cases")
+    report["scene_bias"] = {}
+    for weight in (0.0, 10.0, 30.0, 100.0):
+        path = tmp / f"scene_bias_{weight:g}.pt"
+        _, acc = fit(splits, stack.spec, path, scene_bias=True, ranking=weight > 0, ranking_weight=weight)
+        planner = closed_loop(path, args.episodes)
+        report["scene_bias"][f"{weight:g}"] = {**acc, **planner}
+        print(f"weight {weight:5g}: {acc['val']:.1f} / {acc['test']:.1f}  success {planner['success_rate']:.2f} "
+              f"timeouts {planner['timeout_rate']:.2f} time {planner['nav_time']:.2f} s "
+              f"invasion {planner['invasion_rate']:.3f}/m SVCR {planner['svcr']:.3f}", flush=True)
+    if args.json:
+        atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

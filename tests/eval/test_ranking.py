@@ -1,0 +1,49 @@
+"""Ranking accuracy over resampled demonstrations and its paired episode bootstrap."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solonav.eval.ranking import bootstrap_ranking, weighted_pair_accuracy
+from solonav.irl.medirl import distinct_pairs, pair_accuracy
+from solonav.utils.validation import ConfigError
+
+
+def test_weighted_accuracy_equals_enumerating_the_expanded_multiset():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        m = int(rng.integers(2, 12))
+        returns = rng.normal(size=m)
+        svcr = rng.choice([0.0, 0.0, 0.1, 0.3, 0.5], size=m)  # ties, as real data has
+        weights = rng.integers(0, 4, size=(3, m))
+        got = weighted_pair_accuracy(returns, svcr, weights)
+        for row, value in zip(weights, got, strict=True):
+            copies = np.repeat(np.arange(m), row)  # every sample as many times as it was drawn
+            pairs = distinct_pairs(svcr[copies])
+            expected = pair_accuracy(returns[copies], svcr[copies], pairs) if len(pairs) else np.nan
+            np.testing.assert_allclose(value, expected, atol=1e-12, equal_nan=True)
+
+
+def test_bootstrap_is_paired_reproducible_and_brackets_the_estimate():
+    rng = np.random.default_rng(0)
+    episodes = [f"e{k // 3}" for k in range(90)]  # 30 episodes of 3 samples
+    svcr = rng.choice([0.0, 0.2, 0.6], size=90)
+    good = -svcr + rng.normal(scale=0.2, size=90)  # ranks mostly right
+    noise = rng.normal(size=90)  # ranks at chance
+    args = ({"good": good, "noise": noise, "same": good.copy()}, dict.fromkeys(("good", "noise", "same"), svcr),
+            dict.fromkeys(("good", "noise", "same"), episodes))
+    a = bootstrap_ranking(*args, resamples=500, seed=1)
+    assert a == bootstrap_ranking(*args, resamples=500, seed=1)
+    assert a["clusters"] == 30
+    for figures in a["models"].values():
+        low, high = figures["ci"]
+        assert low <= figures["accuracy"] <= high
+    assert a["models"]["good"]["ci"][0] > 0.75 and a["models"]["noise"]["ci"][0] < 0.5 < a["models"]["noise"]["ci"][1]
+    assert a["differences"]["good - noise"]["ci"][0] > 0 and a["differences"]["good - noise"]["share_positive"] == 1
+    # The same draw for every model: a model compared with its own copy differs by exactly zero.
+    assert a["differences"]["good - same"] == {"value": 0.0, "ci": [0.0, 0.0], "share_positive": 0.0}
+    with pytest.raises(ConfigError, match="resamples"):
+        bootstrap_ranking(*args, resamples=0)
+    with pytest.raises(ConfigError, match="level"):
+        bootstrap_ranking(*args, level=1.5)
