@@ -59,21 +59,42 @@ def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequ
     return out
 
 
-def weighted_pair_accuracy(returns: np.ndarray, svcr: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Ranking accuracy over the pairs of a multiset of samples in which sample k appears ``weights[..., k]``
-    times: sum_{i<j} w_i w_j correct_ij / sum_{i<j} w_i w_j distinct_ij, for every row of ``weights`` at once.
+def cluster_pair_counts(returns: np.ndarray, svcr: np.ndarray, cluster: np.ndarray, clusters: int,
+                        block: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+    """Pair counts between clusters [clusters, clusters]: ``correct[a, b]`` counts the ordered pairs (i in a,
+    j in b) in which i has the higher SVCR and the lower return, ``distinct[a, b]`` those whose SVCR differ.
 
-    Copies of one sample have equal SVCR, so they never pair; with all weights 1 this is :func:`pair_accuracy`
-    over :func:`distinct_pairs`. NaN where a row has no pair of distinct SVCR. Memory: two m x m matrices.
+    Computed over blocks of ``block`` samples (memory block x m), once: every bootstrap resample is then a
+    clusters x clusters sum, whatever the number of samples.
     """
     returns, svcr = np.asarray(returns, dtype=float), np.asarray(svcr, dtype=float)
+    cluster = np.asarray(cluster, dtype=int)
+    onehot = np.zeros((len(cluster), clusters))
+    onehot[np.arange(len(cluster)), cluster] = 1.0
+    correct, distinct = np.zeros((clusters, clusters)), np.zeros((clusters, clusters))
+    for start in range(0, len(svcr), block):
+        rows = slice(start, start + block)
+        worse = svcr[rows, None] > svcr[None, :]
+        # i worse and correct when R_i < R_j; distinct pairs counted in both orders.
+        correct += onehot[rows].T @ ((worse & (returns[rows, None] < returns[None, :])) @ onehot)
+        distinct += onehot[rows].T @ ((svcr[rows, None] != svcr[None, :]) @ onehot)
+    return correct, distinct
+
+
+def weighted_pair_accuracy(returns: np.ndarray, svcr: np.ndarray, weights: np.ndarray,
+                           cluster: np.ndarray | None = None) -> np.ndarray:
+    """Ranking accuracy over the pairs of a multiset of samples, for every row of ``weights`` at once.
+
+    Without ``cluster``, sample k appears ``weights[..., k]`` times; with it, every sample of cluster c appears
+    ``weights[..., c]`` times. Accuracy = sum_{i<j} w_i w_j correct_ij / sum_{i<j} w_i w_j distinct_ij. Copies of
+    one sample have equal SVCR, so they never pair; with all weights 1 this is :func:`pair_accuracy` over
+    :func:`distinct_pairs`. NaN where a row has no pair of distinct SVCR.
+    """
     w = np.atleast_2d(np.asarray(weights, dtype=float))
-    worse_i = svcr[:, None] > svcr[None, :]
-    distinct = (svcr[:, None] != svcr[None, :]).astype(float)
-    # Ordered pairs (i, j) with i the worse one: correct when R_i < R_j. Each unordered pair counts once.
-    correct = (worse_i & (returns[:, None] < returns[None, :])).astype(float)
-    pairs = 0.5 * np.einsum("bi,ij,bj->b", w, distinct, w)
-    right = np.einsum("bi,ij,bj->b", w, correct, w)
+    cluster = np.arange(len(svcr)) if cluster is None else np.asarray(cluster, dtype=int)
+    correct, distinct = cluster_pair_counts(returns, svcr, cluster, w.shape[1])
+    pairs = 0.5 * np.einsum("ba,ac,bc->b", w, distinct, w)
+    right = np.einsum("ba,ac,bc->b", w, correct, w)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(pairs > 0, right / pairs, np.nan)
 
@@ -103,7 +124,7 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
     for name in names:
         cluster = np.array([index[g] for g in groups[name]], dtype=int)
         point[name] = float(weighted_pair_accuracy(returns[name], svcr[name], np.ones(len(cluster)))[0])
-        boot[name] = weighted_pair_accuracy(returns[name], svcr[name], counts[:, cluster])
+        boot[name] = weighted_pair_accuracy(returns[name], svcr[name], counts, cluster)
     tail = 100 * (1 - level) / 2
 
     def interval(values: np.ndarray) -> list[float]:

@@ -47,3 +47,13 @@ def test_bootstrap_is_paired_reproducible_and_brackets_the_estimate():
         bootstrap_ranking(*args, resamples=0)
     with pytest.raises(ConfigError, match="level"):
         bootstrap_ranking(*args, level=1.5)
+
+
+def test_cluster_weights_equal_the_same_weights_on_every_sample_of_the_cluster():
+    rng = np.random.default_rng(5)
+    returns, svcr = rng.normal(size=40), rng.choice([0.0, 0.1, 0.4], size=40)
+    cluster = rng.integers(0, 7, size=40)
+    counts = rng.integers(0, 3, size=(6, 7))
+    by_cluster = weighted_pair_accuracy(returns, svcr, counts, cluster)
+    per_sample = weighted_pair_accuracy(returns, svcr, counts[:, cluster])
+    np.testing.assert_allclose(by_cluster, per_sample, atol=1e-12, equal_nan=True)
