@@ -12,6 +12,7 @@ Four measurements on one dataset (3 x 3 cells of 1 m, the training defaults, see
    never sees c (mu_D - E[mu] sums to zero on every map), the ranking does, and the planner ignores it.
 4. scene bias: `--scene-bias` networks over ranking weights, their held-out accuracy, and how the planner does with
    them on the first ``--episodes`` visible validation cases.
+5. SVCR thresholds: T-DIRL against DIRL with both sudden-change thresholds halved and doubled (the labels change).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from solonav.demos.recording import DemoDataset
 from solonav.demos.samples import load_samples
 from solonav.features import FeatureStack, LocalGrid
 from solonav.irl.medirl import SampleBatch, discounted_returns, distinct_pairs, pair_accuracy
+from solonav.irl.svcr import SVCRConfig
 from solonav.irl.train import TrainConfig, train
 from solonav.utils.io import atomic_write_text
 
@@ -161,6 +163,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"weight {weight:5g}: {acc['val']:.1f} / {acc['test']:.1f}  success {planner['success_rate']:.2f} "
               f"timeouts {planner['timeout_rate']:.2f} time {planner['nav_time']:.2f} s "
               f"invasion {planner['invasion_rate']:.3f}/m SVCR {planner['svcr']:.3f}", flush=True)
+    print("## 5. SVCR thresholds (x 2 m/s^2 and 4 rad/s^2): share of zero-SVCR training samples, test accuracy")
+    report["thresholds"] = {}
+    dataset = DemoDataset.open(args.data)
+    for scale in (0.5, 1.0, 2.0):
+        default = SVCRConfig()
+        thresholds = SVCRConfig(accel_threshold=default.accel_threshold * scale,
+                                angular_accel_threshold=default.angular_accel_threshold * scale)
+        relabelled = load_samples(dataset, stack, thresholds)
+        zero = float(np.mean([s.svcr == 0 for s in relabelled["train"]]))
+        row = {m: fit(relabelled, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")[1]["test"]
+               for m in ("tdirl", "dirl")}
+        report["thresholds"][f"{scale:g}"] = {"zero_share": zero, **row}
+        print(f"x {scale:g}: zero {zero:.2f}  T-DIRL {row['tdirl']:.1f}  DIRL {row['dirl']:.1f}", flush=True)
     if args.json:
         atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
     return 0
