@@ -13,6 +13,8 @@ Four measurements on one dataset (3 x 3 cells of 1 m, the training defaults, see
 4. scene bias: `--scene-bias` networks over ranking weights, their held-out accuracy, and how the planner does with
    them on the first ``--episodes`` visible validation cases.
 5. SVCR thresholds: T-DIRL against DIRL with both sudden-change thresholds halved and doubled (the labels change).
+6. grids: the same 3 m x 3 m map in finer cells, T-DIRL against DIRL with bootstrap intervals over the test cases,
+   and both in closed loop.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import torch.nn.functional as F
 
 from solonav.demos.recording import DemoDataset
 from solonav.demos.samples import load_samples
+from solonav.eval.ranking import compare_reward_models
 from solonav.features import FeatureStack, LocalGrid
 from solonav.irl.medirl import SampleBatch, discounted_returns, distinct_pairs, pair_accuracy
 from solonav.irl.svcr import SVCRConfig
@@ -176,6 +179,25 @@ def main(argv: list[str] | None = None) -> int:
                for m in ("tdirl", "dirl")}
         report["thresholds"][f"{scale:g}"] = {"zero_share": zero, **row}
         print(f"x {scale:g}: zero {zero:.2f}  T-DIRL {row['tdirl']:.1f}  DIRL {row['dirl']:.1f}", flush=True)
+    print("## 6. grids of 3 m x 3 m: test accuracy (95 % interval over cases), T-DIRL - DIRL, and in closed loop")
+    report["grids"] = {}
+    for rows in (3, 6, 9):
+        grid_stack = FeatureStack(LocalGrid(rows, rows, 3.0 / rows))
+        cut = splits if rows == 3 else load_samples(dataset, grid_stack)
+        paths = {m: tmp / f"grid{rows}_{m}.pt" for m in ("tdirl", "dirl")}
+        for m, path in paths.items():
+            fit(cut, grid_stack.spec, path, ranking=m == "tdirl")
+        boot = compare_reward_models(paths, args.data, ("test",))
+        row = {"models": boot["models"], "margin": boot["differences"]["tdirl - dirl"],
+               "closed_loop": {m: closed_loop(path, args.episodes) for m, path in paths.items()}}
+        report["grids"][f"{rows}x{rows}"] = row
+        text = "  ".join(f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+                         for m, f in row["models"].items())
+        loop = "  ".join(f"{m}: invasion {c['invasion_rate']:.3f}/m SVCR {c['svcr']:.3f} "
+                         f"success {c['success_rate']:.2f}" for m, c in row["closed_loop"].items())
+        margin = row["margin"]
+        print(f"{rows}x{rows} @ {3 / rows:.2f} m: {text}  margin {100 * margin['value']:+.1f} "
+              f"({100 * margin['ci'][0]:+.1f} to {100 * margin['ci'][1]:+.1f});  {loop}", flush=True)
     if args.json:
         atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
     return 0

@@ -19,3 +19,5 @@ echo "SoLo T-DIRL (held-out test pairs):"
 "$bin" eval-irl --model "$out/tdirl.pt" --data "$out/demos" --split test --json
 echo "SoLo DIRL (held-out test pairs):"
 "$bin" eval-irl --model "$out/dirl.pt" --data "$out/demos" --split test --json
+echo "T-DIRL against DIRL (95 % intervals from a paired bootstrap over the test cases):"
+"$bin" eval-irl --model "$out/tdirl.pt" --compare "$out/dirl.pt" --data "$out/demos" --split test
