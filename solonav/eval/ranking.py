@@ -59,25 +59,30 @@ def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequ
     return out
 
 
-def cluster_pair_counts(returns: np.ndarray, svcr: np.ndarray, cluster: np.ndarray, clusters: int,
-                        block: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+def cluster_pair_counts(returns: np.ndarray, svcr: np.ndarray, cluster: np.ndarray,
+                        clusters: int) -> tuple[np.ndarray, np.ndarray]:
     """Pair counts between clusters [clusters, clusters]: ``correct[a, b]`` counts the ordered pairs (i in a,
     j in b) in which i has the higher SVCR and the lower return, ``distinct[a, b]`` those whose SVCR differ.
 
-    Computed over blocks of ``block`` samples (memory block x m), once: every bootstrap resample is then a
-    clusters x clusters sum, whatever the number of samples.
+    Computed once, over blocks of samples (about 4 M pair entries at a time, whatever the number of samples):
+    every bootstrap resample is then a clusters x clusters sum.
     """
     returns, svcr = np.asarray(returns, dtype=float), np.asarray(svcr, dtype=float)
     cluster = np.asarray(cluster, dtype=int)
-    onehot = np.zeros((len(cluster), clusters))
-    onehot[np.arange(len(cluster)), cluster] = 1.0
+    order = np.argsort(cluster, kind="stable")
+    returns, svcr, cluster = returns[order], svcr[order], cluster[order]
+    starts = np.flatnonzero(np.r_[True, cluster[1:] != cluster[:-1]]) if len(cluster) else np.zeros(0, int)
+    present = cluster[starts]
     correct, distinct = np.zeros((clusters, clusters)), np.zeros((clusters, clusters))
-    for start in range(0, len(svcr), block):
-        rows = slice(start, start + block)
+    block = max(1, 2**22 // max(len(svcr), 1))
+    for first in range(0, len(svcr), block):
+        rows = slice(first, first + block)
         worse = svcr[rows, None] > svcr[None, :]
-        # i worse and correct when R_i < R_j; distinct pairs counted in both orders.
-        correct += onehot[rows].T @ ((worse & (returns[rows, None] < returns[None, :])) @ onehot)
-        distinct += onehot[rows].T @ ((svcr[rows, None] != svcr[None, :]) @ onehot)
+        right = worse & (returns[rows, None] < returns[None, :])  # i worse and ranked lower: correct
+        differ = svcr[rows, None] != svcr[None, :]  # both orders of every distinct pair
+        for total, hits in ((correct, right), (distinct, differ)):
+            per_cluster = np.add.reduceat(hits.astype(np.int64), starts, axis=1)  # [rows, clusters present]
+            np.add.at(total, (cluster[rows, None], present[None, :]), per_cluster)
     return correct, distinct
 
 
@@ -93,8 +98,8 @@ def weighted_pair_accuracy(returns: np.ndarray, svcr: np.ndarray, weights: np.nd
     w = np.atleast_2d(np.asarray(weights, dtype=float))
     cluster = np.arange(len(svcr)) if cluster is None else np.asarray(cluster, dtype=int)
     correct, distinct = cluster_pair_counts(returns, svcr, cluster, w.shape[1])
-    pairs = 0.5 * np.einsum("ba,ac,bc->b", w, distinct, w)
-    right = np.einsum("ba,ac,bc->b", w, correct, w)
+    pairs = 0.5 * ((w @ distinct) * w).sum(axis=1)
+    right = ((w @ correct) * w).sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(pairs > 0, right / pairs, np.nan)
 
