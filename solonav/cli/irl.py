@@ -39,10 +39,14 @@ def register(sub) -> None:
     p = sub.add_parser("eval-irl", help="ranking accuracy and likelihood of held-out demonstrations")
     p.add_argument("--model", required=True)
     p.add_argument("--data", required=True)
-    p.add_argument("--split", default="test", choices=("train", "val", "test"))
+    p.add_argument("--split", default="test", choices=("train", "val", "test", "all"),
+                   help="which demonstrations to rank (all: every split, e.g. a dataset recorded for testing only)")
     p.add_argument("--compare", action="append", default=[], metavar="MODEL",
                    help="another reward model (repeatable): adds each accuracy and the difference --model - MODEL, "
                         "with intervals from a paired bootstrap over episodes")
+    p.add_argument("--pairs", choices=("all", "case", "start"), default="all",
+                   help="all: any two samples (the paper's accuracy); case: two samples of one case; start: the first "
+                        "segments of two demonstrations of one case (same scene, different paths: behaviour only)")
     p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples for the intervals")
     p.add_argument("--cluster", choices=("case", "episode"), default="case",
                    help="what the bootstrap resamples: scenes (one CrowdNav case, every demonstrator) or episodes")
@@ -106,18 +110,23 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval_irl(args: argparse.Namespace) -> int:
-    from solonav.eval.ranking import compare_reward_models, evaluate_reward_model
+    from solonav.eval.ranking import SPLITS, compare_reward_models, evaluate_reward_model
 
-    out = evaluate_reward_model(args.model, args.data, (args.split,))
+    splits = SPLITS if args.split == "all" else (args.split,)
+    out = evaluate_reward_model(args.model, args.data, splits)
     models = {args.model: args.model}
     for other in args.compare:
         if other in models:
             raise ConfigError(f"--compare: {other!r} is given twice (or is --model itself)")
         models[other] = other
-    boot = compare_reward_models(models, args.data, (args.split,), cluster=args.cluster, resamples=args.bootstrap,
-                                 seed=args.seed)
-    out["ranking_accuracy_ci"] = boot["models"][args.model]["ci"]
-    out["bootstrap"] = {k: boot[k] for k in ("cluster", "clusters", "resamples", "level", "seed")}
+    boot = compare_reward_models(models, args.data, splits, cluster=args.cluster, pairs=args.pairs,
+                                 resamples=args.bootstrap, seed=args.seed)
+    mine = boot["models"][args.model]
+    if args.pairs == "all":
+        out["ranking_accuracy_ci"] = mine["ci"]
+    else:
+        out[f"ranking_accuracy_{args.pairs}_pairs"] = mine
+    out["bootstrap"] = {k: boot[k] for k in ("cluster", "clusters", "pairing", "resamples", "level", "seed")}
     if args.compare:
         out["compared"] = {name: boot["models"][name] for name in args.compare}
         out["differences"] = boot["differences"]
@@ -125,18 +134,18 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=2))
         return 0
     for key, value in out.items():
-        if key not in ("compared", "differences", "ranking_accuracy_ci", "bootstrap"):
+        if not isinstance(value, dict | list):
             print(f"{key:<18} {value}")
     level = round(100 * boot["level"])
-    low, high = out["ranking_accuracy_ci"]
-    print(f"{'accuracy ' + str(level) + '% CI':<18} [{100 * low:.1f}, {100 * high:.1f}] % "
-          f"(bootstrap over {boot['clusters']} {boot['cluster']}s)")
-    for name, figures in out.get("compared", {}).items():
+    which = "all pairs" if args.pairs == "all" else f"{args.pairs} pairs"
+    print(f"{which}, {level} % intervals from a bootstrap over {boot['clusters']} {boot['cluster']}s:")
+    for name, figures in {args.model: mine, **out.get("compared", {})}.items():
         low, high = figures["ci"]
-        print(f"{name}: accuracy {100 * figures['accuracy']:.1f} % [{100 * low:.1f}, {100 * high:.1f}]")
+        print(f"  {name}: accuracy {100 * figures['accuracy']:.1f} % [{100 * low:.1f}, {100 * high:.1f}] "
+              f"over {figures['pairs']} pairs")
     for name, figures in out.get("differences", {}).items():
         low, high = figures["ci"]
-        print(f"{name}: {100 * figures['value']:+.1f} points [{100 * low:+.1f}, {100 * high:+.1f}], "
+        print(f"  {name}: {100 * figures['value']:+.1f} points [{100 * low:+.1f}, {100 * high:+.1f}], "
               f"positive in {100 * figures['share_positive']:.2f} % of resamples")
     return 0
 

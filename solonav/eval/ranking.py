@@ -86,32 +86,44 @@ def cluster_pair_counts(returns: np.ndarray, svcr: np.ndarray, cluster: np.ndarr
     return correct, distinct
 
 
+def _weighted_totals(correct: np.ndarray, distinct: np.ndarray, w: np.ndarray,
+                     within: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(correct pairs, pairs) of every row of cluster weights ``w``; ``within``: pairs inside a cluster only."""
+    if within:
+        return (w**2) @ np.diag(correct), 0.5 * ((w**2) @ np.diag(distinct))
+    return ((w @ correct) * w).sum(axis=1), 0.5 * ((w @ distinct) * w).sum(axis=1)
+
+
+def _ratio(right: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(pairs > 0, right / pairs, np.nan)
+
+
 def weighted_pair_accuracy(returns: np.ndarray, svcr: np.ndarray, weights: np.ndarray,
-                           cluster: np.ndarray | None = None) -> np.ndarray:
+                           cluster: np.ndarray | None = None, *, within: bool = False) -> np.ndarray:
     """Ranking accuracy over the pairs of a multiset of samples, for every row of ``weights`` at once.
 
     Without ``cluster``, sample k appears ``weights[..., k]`` times; with it, every sample of cluster c appears
     ``weights[..., c]`` times. Accuracy = sum_{i<j} w_i w_j correct_ij / sum_{i<j} w_i w_j distinct_ij. Copies of
     one sample have equal SVCR, so they never pair; with all weights 1 this is :func:`pair_accuracy` over
-    :func:`distinct_pairs`. NaN where a row has no pair of distinct SVCR.
+    :func:`distinct_pairs`. ``within``: only pairs of samples of the same cluster. NaN where a row has no pair of
+    distinct SVCR.
     """
     w = np.atleast_2d(np.asarray(weights, dtype=float))
     cluster = np.arange(len(svcr)) if cluster is None else np.asarray(cluster, dtype=int)
     correct, distinct = cluster_pair_counts(returns, svcr, cluster, w.shape[1])
-    pairs = 0.5 * ((w @ distinct) * w).sum(axis=1)
-    right = ((w @ correct) * w).sum(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(pairs > 0, right / pairs, np.nan)
+    return _ratio(*_weighted_totals(correct, distinct, w, within))
 
 
 def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray], groups: dict[str, list[str]],
-                      *, resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
+                      *, within: bool = False, resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
     """Ranking accuracy of several reward models with percentile intervals from a paired cluster bootstrap.
 
     ``groups[name][k]`` labels the cluster of model ``name``'s sample k (its episode, or its case). Samples of one
     cluster are not independent, so whole clusters are resampled (with replacement), the same draw for every
-    model; each model's samples may come from its own grid. Returns each model's accuracy and interval, and for
-    every model after the first the difference (first - it) with its interval.
+    model; each model's samples may come from its own grid. ``within``: only pairs inside a cluster count.
+    Returns each model's accuracy, pair count and interval, and for every model after the first the difference
+    (first - it) with its interval.
     """
     names = list(returns)
     if not names:
@@ -125,11 +137,13 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
     draws = np.random.default_rng(seed).integers(len(ids), size=(resamples, len(ids)))
     counts = np.zeros((resamples, len(ids)))
     np.add.at(counts, (np.arange(resamples)[:, None], draws), 1.0)
-    point, boot = {}, {}
+    point, pairs, boot = {}, {}, {}
     for name in names:
         cluster = np.array([index[g] for g in groups[name]], dtype=int)
-        point[name] = float(weighted_pair_accuracy(returns[name], svcr[name], np.ones(len(cluster)))[0])
-        boot[name] = weighted_pair_accuracy(returns[name], svcr[name], counts, cluster)
+        correct, distinct = cluster_pair_counts(returns[name], svcr[name], cluster, len(ids))
+        right, total = _weighted_totals(correct, distinct, np.ones((1, len(ids))), within)
+        point[name], pairs[name] = float(_ratio(right, total)[0]), int(round(float(total[0])))
+        boot[name] = _ratio(*_weighted_totals(correct, distinct, counts, within))
     tail = 100 * (1 - level) / 2
 
     def interval(values: np.ndarray) -> list[float]:
@@ -138,7 +152,8 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
             [float("nan"), float("nan")]
 
     out = {"clusters": len(ids), "resamples": resamples, "level": level, "seed": seed,
-           "models": {n: {"accuracy": point[n], "ci": interval(boot[n])} for n in names}, "differences": {}}
+           "models": {n: {"accuracy": point[n], "pairs": pairs[n], "ci": interval(boot[n])} for n in names},
+           "differences": {}}
     first = names[0]
     for name in names[1:]:
         diff = boot[first] - boot[name]
@@ -148,16 +163,26 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
 
 
 CLUSTERS = ("case", "episode")
+PAIRINGS = ("all", "case", "start")
 
 
 def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",), *,
-                          cluster: str = "case", resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
+                          cluster: str = "case", pairs: str = "all", resamples: int = 2000, seed: int = 0,
+                          level: float = 0.95) -> dict:
     """:func:`bootstrap_ranking` for reward model files ({name: path}) on one dataset's ``splits``.
 
     ``cluster="case"`` (default) resamples scenes: the demonstrations of one CrowdNav case by different
     demonstrators share its people and goal, so they are not independent; "episode" resamples demonstrations.
+
+    ``pairs``: "all" (the paper's accuracy: any two samples), "case" (two samples of the same case, by different
+    demonstrators or at different times) or "start" (the first segments of two demonstrations of the same case:
+    the same scene at the start, different paths, so only the behaviour differs). The last two need
+    ``cluster="case"``.
     """
     check_in("cluster", cluster, CLUSTERS)
+    check_in("pairs", pairs, PAIRINGS)
+    if pairs != "all" and cluster != "case":
+        raise ConfigError(f"pairs={pairs!r} pairs samples within a case, so it needs cluster='case', got {cluster!r}")
     import torch
 
     from solonav.irl.medirl import SampleBatch, discounted_returns
@@ -165,13 +190,17 @@ def compare_reward_models(models: dict[str, str | Path], data: str | Path, split
     returns, svcr, groups = {}, {}, {}
     for name, path in models.items():
         net, record, _, samples, _ = _model_samples(path, data, splits)
+        if pairs == "start":
+            samples = [s for s in samples if s.t_start == 0]
+        if not samples:
+            raise ConfigError(f"no samples to rank for {name!r} in {data}")
         batch = SampleBatch.from_samples(samples)
         with torch.no_grad():
             returns[name] = discounted_returns(net(batch.features), batch, _return_gamma(record)).numpy()
         svcr[name] = batch.svcr.numpy()
         groups[name] = [s.case if cluster == "case" else s.episode_id for s in samples]
-    out = bootstrap_ranking(returns, svcr, groups, resamples=resamples, seed=seed, level=level)
-    return {"cluster": cluster, **out}
+    out = bootstrap_ranking(returns, svcr, groups, within=pairs != "all", resamples=resamples, seed=seed, level=level)
+    return {"cluster": cluster, "pairing": pairs, **out}
 
 
 def dataset_svcr(data: str | Path, splits: Sequence[str] = SPLITS) -> dict:

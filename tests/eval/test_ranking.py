@@ -57,3 +57,24 @@ def test_cluster_weights_equal_the_same_weights_on_every_sample_of_the_cluster()
     by_cluster = weighted_pair_accuracy(returns, svcr, counts, cluster)
     per_sample = weighted_pair_accuracy(returns, svcr, counts[:, cluster])
     np.testing.assert_allclose(by_cluster, per_sample, atol=1e-12, equal_nan=True)
+
+
+def test_within_cluster_accuracy_equals_enumerating_pairs_inside_each_cluster():
+    rng = np.random.default_rng(11)
+    returns, svcr = rng.normal(size=30), rng.choice([0.0, 0.2, 0.7], size=30)
+    cluster = rng.integers(0, 5, size=30)
+    counts = rng.integers(0, 3, size=(4, 5))
+    got = weighted_pair_accuracy(returns, svcr, counts, cluster, within=True)
+    for row, value in zip(counts, got, strict=True):
+        right = total = 0
+        for c in range(5):
+            members = np.flatnonzero(cluster == c)
+            copies = np.repeat(members, row[c])  # the cluster drawn row[c] times
+            for a in range(len(copies)):
+                for b in range(a + 1, len(copies)):
+                    i, j = copies[a], copies[b]
+                    if svcr[i] != svcr[j]:
+                        worse, better = (i, j) if svcr[i] > svcr[j] else (j, i)
+                        right += returns[worse] < returns[better]
+                        total += 1
+        np.testing.assert_allclose(value, right / total if total else np.nan, atol=1e-12, equal_nan=True)

@@ -108,11 +108,13 @@ def test_all_equal_svcr_is_a_clear_error(tmp_path):
 
 
 def make_small_dataset(root, held_out: str = "test", n_train: int = 9):
-    """12 straight-line episodes, every other one with a jolt; the first ``n_train`` train, the rest ``held_out``."""
+    """12 straight-line episodes, every other one with a jolt; the first ``n_train`` train, the rest ``held_out``.
+    Episodes 2m and 2m + 1 are two demonstrations of one case (m), a calm and a jolting one."""
     dataset = DemoDataset.open(root, create=True)
     for k in range(12):
-        dataset.add(straight_record(jolt_at=(3 + k) if k % 2 else None, episode_id=f"e{k:02d}"),
-                    "train" if k < n_train else held_out)
+        record = straight_record(jolt_at=(3 + k) if k % 2 else None, episode_id=f"e{k:02d}")
+        record.meta.update(scenario="straight", split="train", index=k // 2)
+        dataset.add(record, "train" if k < n_train else held_out)
     return root
 
 
@@ -163,5 +165,15 @@ def test_eval_irl_command(tmp_path, small_dataset):
     other = both["compared"][str(tmp_path / "d.pt")]["accuracy"]
     assert diff["value"] == pytest.approx(both["ranking_accuracy"] - other)
     assert diff["ci"][0] <= diff["value"] <= diff["ci"][1]
+    start = json.loads(run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--json",
+                               "--split", "all", "--pairs", "start", "--bootstrap", "50", check=True).stdout)
+    assert start["bootstrap"]["pairing"] == "start" and start["bootstrap"]["clusters"] == 6
+    # Each case's two demonstrations start in the same scene and drive the same cells, so every reward gives them
+    # the same return: no start pair can be ranked (a tie counts as wrong), whatever the model learned.
+    first = start["ranking_accuracy_start_pairs"]
+    assert first["pairs"] >= 1 and first["accuracy"] == 0.0
+    wrong = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--pairs", "case",
+                    "--cluster", "episode")
+    assert wrong.returncode == 2 and "cluster='case'" in wrong.stderr
     bad = run_cli("eval-irl", "--model", str(tmp_path / "nope.pt"), "--data", str(small_dataset))
     assert bad.returncode == 2 and "does not exist" in bad.stderr
