@@ -28,6 +28,9 @@ def register(sub) -> None:
     p.add_argument("--hidden", default="32,32", help="hidden layer sizes of the per-cell MLP")
     p.add_argument("--context", action="store_true",
                    help="each cell also sees the grid-wide mean of every feature (a per-scene reward level)")
+    p.add_argument("--pairing", choices=("all", "case", "start"), default="all",
+                   help="which training pairs the ranking loss draws: any two samples (the paper), two of the same "
+                        "case, or the first segments of two demonstrations of one case (same start, T-REX style)")
     p.add_argument("--scene-bias", action="store_true",
                    help="add a per-scene reward level from the grid-wide feature means; the planner ignores it")
     p.add_argument("--seed", type=int, default=0)
@@ -44,7 +47,7 @@ def register(sub) -> None:
     p.add_argument("--compare", action="append", default=[], metavar="MODEL",
                    help="another reward model (repeatable): adds each accuracy and the difference --model - MODEL, "
                         "with intervals from a paired bootstrap over episodes")
-    p.add_argument("--pairs", choices=("all", "case", "start"), default="all",
+    p.add_argument("--pairing", choices=("all", "case", "start"), default="all",
                    help="all: any two samples (the paper's accuracy); case: two samples of one case; start: the first "
                         "segments of two demonstrations of one case (same scene, different paths: behaviour only)")
     p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples for the intervals")
@@ -99,7 +102,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"warning: skipped {problem}", file=sys.stderr)
     config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
                          ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
-                         context=args.context, scene_bias=args.scene_bias, seed=args.seed,
+                         context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
                          checkpoint_every=args.checkpoint_every)
     digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}".encode())
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
@@ -119,13 +122,13 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         if other in models:
             raise ConfigError(f"--compare: {other!r} is given twice (or is --model itself)")
         models[other] = other
-    boot = compare_reward_models(models, args.data, splits, cluster=args.cluster, pairs=args.pairs,
+    boot = compare_reward_models(models, args.data, splits, cluster=args.cluster, pairing=args.pairing,
                                  resamples=args.bootstrap, seed=args.seed)
     mine = boot["models"][args.model]
-    if args.pairs == "all":
+    if args.pairing == "all":
         out["ranking_accuracy_ci"] = mine["ci"]
     else:
-        out[f"ranking_accuracy_{args.pairs}_pairs"] = mine
+        out[f"ranking_accuracy_{args.pairing}_pairs"] = mine
     out["bootstrap"] = {k: boot[k] for k in ("cluster", "clusters", "pairing", "resamples", "level", "seed")}
     if args.compare:
         out["compared"] = {name: boot["models"][name] for name in args.compare}
@@ -137,7 +140,7 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         if not isinstance(value, dict | list):
             print(f"{key:<18} {value}")
     level = round(100 * boot["level"])
-    which = "all pairs" if args.pairs == "all" else f"{args.pairs} pairs"
+    which = "all pairs" if args.pairing == "all" else f"{args.pairing} pairs"
     print(f"{which}, {level} % intervals from a bootstrap over {boot['clusters']} {boot['cluster']}s:")
     for name, figures in {args.model: mine, **out.get("compared", {})}.items():
         low, high = figures["ci"]

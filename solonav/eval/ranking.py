@@ -163,26 +163,28 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
 
 
 CLUSTERS = ("case", "episode")
-PAIRINGS = ("all", "case", "start")
 
 
 def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",), *,
-                          cluster: str = "case", pairs: str = "all", resamples: int = 2000, seed: int = 0,
+                          cluster: str = "case", pairing: str = "all", resamples: int = 2000, seed: int = 0,
                           level: float = 0.95) -> dict:
     """:func:`bootstrap_ranking` for reward model files ({name: path}) on one dataset's ``splits``.
 
     ``cluster="case"`` (default) resamples scenes: the demonstrations of one CrowdNav case by different
     demonstrators share its people and goal, so they are not independent; "episode" resamples demonstrations.
 
-    ``pairs``: "all" (the paper's accuracy: any two samples), "case" (two samples of the same case, by different
+    ``pairing``: "all" (the paper's accuracy: any two samples), "case" (two samples of the same case, by different
     demonstrators or at different times) or "start" (the first segments of two demonstrations of the same case:
     the same scene at the start, different paths, so only the behaviour differs). The last two need
     ``cluster="case"``.
     """
+    from solonav.irl.medirl import PAIRINGS
+
     check_in("cluster", cluster, CLUSTERS)
-    check_in("pairs", pairs, PAIRINGS)
-    if pairs != "all" and cluster != "case":
-        raise ConfigError(f"pairs={pairs!r} pairs samples within a case, so it needs cluster='case', got {cluster!r}")
+    check_in("pairing", pairing, PAIRINGS)
+    if pairing != "all" and cluster != "case":
+        raise ConfigError(f"pairing={pairing!r} pairs samples within a case, so it needs cluster='case', "
+                          f"got {cluster!r}")
     import torch
 
     from solonav.irl.medirl import SampleBatch, discounted_returns
@@ -190,7 +192,7 @@ def compare_reward_models(models: dict[str, str | Path], data: str | Path, split
     returns, svcr, groups = {}, {}, {}
     for name, path in models.items():
         net, record, _, samples, _ = _model_samples(path, data, splits)
-        if pairs == "start":
+        if pairing == "start":
             samples = [s for s in samples if s.t_start == 0]
         if not samples:
             raise ConfigError(f"no samples to rank for {name!r} in {data}")
@@ -199,8 +201,9 @@ def compare_reward_models(models: dict[str, str | Path], data: str | Path, split
             returns[name] = discounted_returns(net(batch.features), batch, _return_gamma(record)).numpy()
         svcr[name] = batch.svcr.numpy()
         groups[name] = [s.case if cluster == "case" else s.episode_id for s in samples]
-    out = bootstrap_ranking(returns, svcr, groups, within=pairs != "all", resamples=resamples, seed=seed, level=level)
-    return {"cluster": cluster, "pairing": pairs, **out}
+    out = bootstrap_ranking(returns, svcr, groups, within=pairing != "all", resamples=resamples, seed=seed,
+                            level=level)
+    return {"cluster": cluster, "pairing": pairing, **out}
 
 
 def dataset_svcr(data: str | Path, splits: Sequence[str] = SPLITS) -> dict:

@@ -35,7 +35,7 @@ def _bool(text: str) -> bool:
 _bool.__name__ = "bool"
 SWEEPABLE: dict[str, type | object] = {"ranking_weight": float, "rows": int, "cols": int, "resolution": float,
                                        "steps": int, "lr": float, "weight_decay": float, "pairs": int, "seed": int,
-                                       "context": _bool, "scene_bias": _bool}
+                                       "context": _bool, "scene_bias": _bool, "pairing": str}
 
 
 RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")

@@ -19,6 +19,7 @@ import torch
 import torch.nn.functional as F
 
 from solonav.mdp import GridMDP, soft_value_iteration
+from solonav.utils.validation import ConfigError
 
 
 @dataclass
@@ -123,6 +124,29 @@ def distinct_pairs(svcr: np.ndarray, *, min_gap: float = 1e-9) -> np.ndarray:
     i, j = np.triu_indices(len(svcr), k=1)
     keep = np.abs(svcr[i] - svcr[j]) > min_gap
     return np.stack([i[keep], j[keep]], axis=1)
+
+
+PAIRINGS = ("all", "case", "start")
+
+
+def ranking_pairs(samples: list, pairing: str = "all") -> np.ndarray:
+    """The index pairs of ``samples`` to rank, (K, 2), all with different SVCR.
+
+    "all": any two samples (the paper). "case": two samples of the same case (``DemoSample.case``: one scene,
+    driven by several demonstrators). "start": the first segments of two demonstrations of the same case, which
+    begin in the same scene and differ only in what the demonstrators did (T-REX's same-start rankings).
+    """
+    if pairing not in PAIRINGS:
+        raise ConfigError(f"pairing must be one of {list(PAIRINGS)}, got {pairing!r}")
+    pairs = distinct_pairs(np.array([s.svcr for s in samples], dtype=float))
+    if pairing == "all" or len(pairs) == 0:
+        return pairs
+    cases = np.array([s.case for s in samples])
+    keep = cases[pairs[:, 0]] == cases[pairs[:, 1]]
+    if pairing == "start":
+        first = np.array([s.t_start == 0 for s in samples])
+        keep &= first[pairs[:, 0]] & first[pairs[:, 1]]
+    return pairs[keep]
 
 
 def path_log_likelihoods(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch,

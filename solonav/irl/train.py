@@ -21,6 +21,7 @@ import torch
 
 from solonav.features.stack import FeatureSpec
 from solonav.irl.medirl import (
+    PAIRINGS,
     SampleBatch,
     discounted_returns,
     distinct_pairs,
@@ -28,6 +29,7 @@ from solonav.irl.medirl import (
     pair_accuracy,
     path_log_likelihoods,
     ranking_loss,
+    ranking_pairs,
 )
 from solonav.irl.reward_net import RewardNet, RewardNetConfig
 from solonav.mdp import GridMDP
@@ -50,6 +52,7 @@ class TrainConfig:
     hidden: tuple[int, ...] = (32, 32)
     context: bool = False
     scene_bias: bool = False
+    pairing: str = "all"  # which training pairs to rank: all, case (same case) or start (first segments of one case)
     seed: int = 0
     eval_every: int = 100
     checkpoint_every: int = 250
@@ -62,6 +65,8 @@ class TrainConfig:
         check_positive("train.lr", self.lr)
         check_positive("train.weight_decay", self.weight_decay, allow_zero=True)
         check_positive("train.ranking_weight", self.ranking_weight, allow_zero=True)
+        if self.pairing not in PAIRINGS:
+            raise ConfigError(f"train.pairing must be one of {list(PAIRINGS)}, got {self.pairing!r}")
         if not 0 < self.return_gamma <= 1:
             raise ConfigError(f"train.return_gamma must be in (0, 1], got {self.return_gamma!r}")
 
@@ -94,10 +99,12 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
     out = Path(out)
     if not train_samples:
         raise ConfigError("no training samples (is the dataset empty, or are all segments shorter than 2 cells?)")
-    train_svcr = np.array([s.svcr for s in train_samples])
-    pairs = distinct_pairs(train_svcr)
+    pairs = ranking_pairs(train_samples, config.pairing)
     if len(pairs) == 0:
-        raise ConfigError("every training sample has the same SVCR: ranking needs demonstrations that differ")
+        if config.pairing == "all":
+            raise ConfigError("every training sample has the same SVCR: ranking needs demonstrations that differ")
+        raise ConfigError(f"no training pairs with train.pairing={config.pairing!r}: no two samples of one case "
+                          f"{'(both first segments) ' if config.pairing == 'start' else ''}differ in SVCR")
     mdp = GridMDP(spec.rows, spec.cols)
     succ = mdp.successors_torch()
     val_batch = SampleBatch.from_samples(val_samples) if val_samples else None

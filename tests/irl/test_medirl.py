@@ -19,6 +19,7 @@ from solonav.irl.medirl import (
     ranking_loss,
 )
 from solonav.mdp import GridMDP, expected_svf, path_log_likelihood, soft_value_iteration
+from solonav.utils.validation import ConfigError
 
 MDP = GridMDP(3, 3)
 
@@ -117,3 +118,22 @@ def test_ranking_term_alone_trains_theta_and_raises_accuracy():
     assert changed > 0.1
     after = accuracy()
     assert after > before + 0.2 and after > 0.85
+
+
+def test_ranking_pairs_all_within_a_case_and_same_start():
+    from dataclasses import replace
+
+    from solonav.irl.medirl import ranking_pairs
+
+    base = toy_samples(6, 0)
+    # Cases A (samples 0-3: 0 and 2 first segments) and B (4-5: both first segments).
+    layout = [("A", 0), ("A", 10), ("A", 0), ("A", 10), ("B", 0), ("B", 0)]
+    samples = [replace(s, case=case, t_start=t, svcr=0.1 * k)
+               for k, (s, (case, t)) in enumerate(zip(base, layout, strict=True))]
+    samples[5] = replace(samples[5], svcr=samples[4].svcr)  # B's two samples tie: never a pair
+    as_set = lambda pairs: {tuple(p) for p in pairs.tolist()}  # noqa: E731
+    assert as_set(ranking_pairs(samples, "all")) == {(i, j) for i in range(6) for j in range(i + 1, 6)} - {(4, 5)}
+    assert as_set(ranking_pairs(samples, "case")) == {(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)}
+    assert as_set(ranking_pairs(samples, "start")) == {(0, 2)}
+    with pytest.raises(ConfigError, match="pairing"):
+        ranking_pairs(samples, "scene")

@@ -166,13 +166,17 @@ def test_eval_irl_command(tmp_path, small_dataset):
     assert diff["value"] == pytest.approx(both["ranking_accuracy"] - other)
     assert diff["ci"][0] <= diff["value"] <= diff["ci"][1]
     start = json.loads(run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--json",
-                               "--split", "all", "--pairs", "start", "--bootstrap", "50", check=True).stdout)
+                               "--split", "all", "--pairing", "start", "--bootstrap", "50", check=True).stdout)
     assert start["bootstrap"]["pairing"] == "start" and start["bootstrap"]["clusters"] == 6
     # Each case's two demonstrations start in the same scene and drive the same cells, so every reward gives them
     # the same return: no start pair can be ranked (a tie counts as wrong), whatever the model learned.
     first = start["ranking_accuracy_start_pairs"]
     assert first["pairs"] >= 1 and first["accuracy"] == 0.0
-    wrong = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--pairs", "case",
+    # Training on the same-start pairs: the two first segments of each case (calm, jolting) are the only pairs.
+    run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "s.pt"), "--steps", "5", "--quiet",
+            "--pairing", "start", check=True)
+    assert json.loads((tmp_path / "s.json").read_text())["train_config"]["pairing"] == "start"
+    wrong = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--pairing", "case",
                     "--cluster", "episode")
     assert wrong.returncode == 2 and "cluster='case'" in wrong.stderr
     bad = run_cli("eval-irl", "--model", str(tmp_path / "nope.pt"), "--data", str(small_dataset))
