@@ -15,6 +15,8 @@ Four measurements on one dataset (3 x 3 cells of 1 m, the training defaults, see
 5. SVCR thresholds: T-DIRL against DIRL with both sudden-change thresholds halved and doubled (the labels change).
 6. grids: the same 3 m x 3 m map in finer cells, T-DIRL against DIRL with bootstrap intervals over the test cases,
    and both in closed loop.
+7. pairing: T-DIRL trained on all pairs, on pairs within a case, or on same-start pairs (``--pairing``), and DIRL,
+   each ranked on all / within-case / same-start pairs of ``--held-out`` (default: DEMOS' test split).
 """
 
 from __future__ import annotations
@@ -121,6 +123,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True, help="demonstration dataset (scripts/irl_pipeline.sh)")
     parser.add_argument("--episodes", type=int, default=100, help="validation cases for the closed-loop runs")
+    parser.add_argument("--held-out", default=None,
+                        help="part 7: a dataset never trained on, ranked whole (e.g. demonstrations on CrowdNav test "
+                             "cases); default: DEMOS' test split")
     parser.add_argument("--json", default=None, help="also write every figure to this JSON file")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)  # as `solonav train`: the same figures as the shipped models' runs
@@ -198,6 +203,20 @@ def main(argv: list[str] | None = None) -> int:
         margin = row["margin"]
         print(f"{rows}x{rows} @ {3 / rows:.2f} m: {text}  margin {100 * margin['value']:+.1f} "
               f"({100 * margin['ci'][0]:+.1f} to {100 * margin['ci'][1]:+.1f});  {loop}", flush=True)
+    held_out, held_splits = (args.held_out, ("train", "val", "test")) if args.held_out else (args.data, ("test",))
+    print(f"## 7. training pairs: test accuracy (95 % interval over cases) on all / case / start pairs of {held_out}")
+    report["pairing"] = {}
+    models = {"dirl": tmp / "pair_dirl.pt"}
+    fit(splits, stack.spec, models["dirl"], ranking=False)
+    for pairing in ("all", "case", "start"):
+        models[f"tdirl-{pairing}"] = tmp / f"pair_tdirl_{pairing}.pt"
+        fit(splits, stack.spec, models[f"tdirl-{pairing}"], pairing=pairing)
+    for pairing in ("all", "case", "start"):
+        boot = compare_reward_models(models, held_out, held_splits, pairing=pairing)
+        report["pairing"][pairing] = boot["models"]
+        print(f"{pairing:5s} pairs: " + "  ".join(
+            f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+            for m, f in boot["models"].items()) + f"  [{boot['models']['dirl']['pairs']} pairs]", flush=True)
     if args.json:
         atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
     return 0
