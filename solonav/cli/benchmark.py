@@ -29,7 +29,7 @@ def register(sub) -> None:
                    help="run the episodes as Ray tasks: 'local' starts Ray here, else a cluster address "
                         "(needs the [distributed] extra)")
     p.add_argument("--figure-index", type=int, default=0, help="Figure 5's case")
-    p.add_argument("--demo-cases", type=int, default=25, help="Table III: test cases per demonstrator")
+    p.add_argument("--demo-cases", type=int, default=200, help="Table III: test cases per demonstrator")
     p.add_argument("--no-table3", action="store_true", help="skip Table III (no demonstrations recorded)")
     p.add_argument("--fresh", action="store_true", help="delete the results of earlier runs in --out first")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -203,7 +203,7 @@ class BenchmarkConfig:
     workers: int | None = None
     ray_address: str | None = None
     figure_index: int = 0  # Figure 5's case
-    demo_cases: int = 25  # Table III: demonstration cases per demonstrator (CrowdNav test cases)
+    demo_cases: int = 200  # Table III: demonstration cases per demonstrator (CrowdNav test cases)
     table3: bool = True
 
     def __post_init__(self) -> None:
