@@ -113,17 +113,18 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval_irl(args: argparse.Namespace) -> int:
-    from solonav.eval.ranking import SPLITS, compare_reward_models, evaluate_reward_model
+    from solonav.eval.ranking import SPLITS, compare_ranked, load_for_ranking, ranking_metrics
 
     splits = SPLITS if args.split == "all" else (args.split,)
-    out = evaluate_reward_model(args.model, args.data, splits)
-    models = {args.model: args.model}
+    names = [args.model]
     for other in args.compare:
-        if other in models:
+        if other in names:
             raise ConfigError(f"--compare: {other!r} is given twice (or is --model itself)")
-        models[other] = other
-    boot = compare_reward_models(models, args.data, splits, cluster=args.cluster, pairing=args.pairing,
-                                 resamples=args.bootstrap, seed=args.seed)
+        names.append(other)
+    models = {name: load_for_ranking(name, args.data, splits) for name in names}
+    out = ranking_metrics(models[args.model])
+    boot = compare_ranked(models, cluster=args.cluster, pairing=args.pairing, resamples=args.bootstrap,
+                          seed=args.seed)
     mine = boot["models"][args.model]
     if args.pairing == "all":
         out["ranking_accuracy_ci"] = mine["ci"]

@@ -411,7 +411,7 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     """
     from solonav.demos.collect import collect
     from solonav.demos.recording import DemoDataset
-    from solonav.eval.ranking import SPLITS, compare_reward_models, dataset_svcr, evaluate_reward_model
+    from solonav.eval.ranking import SPLITS, compare_ranked, dataset_svcr, load_for_ranking, ranking_metrics
 
     demos = out / "demos"
     if len(DemoDataset.open(demos, create=True).entries) < len(DEMONSTRATORS) * config.demo_cases:
@@ -423,9 +423,10 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     closed_loop = {(r["method"]): r for r in rows if r["scenario"] == "circle_crossing" and r["setting"] == "visible"}
     table = {}
     shipped = {"SoLo T-DIRL": ("solo", models / "solo_tdirl.pt"), "SoLo DIRL": ("solo-dirl", models / "solo_dirl.pt")}
-    boot = compare_reward_models({label: path for label, (_, path) in shipped.items()}, demos, SPLITS)
-    for label, (key, model) in shipped.items():
-        ranking = evaluate_reward_model(model, demos, SPLITS)
+    loaded = {label: load_for_ranking(path, demos, SPLITS) for label, (_, path) in shipped.items()}
+    boot = compare_ranked(loaded)
+    for label, (key, _) in shipped.items():
+        ranking = ranking_metrics(loaded[label])
         table[label] = {"accuracy": ranking["ranking_accuracy"], "accuracy_ci": boot["models"][label]["ci"],
                         "pairs": ranking.get("pairs"),
                         "svcr": closed_loop[key]["svcr"] if key in closed_loop else None}

@@ -7,6 +7,7 @@ cumulative reward along its cell path; accuracy is the fraction of correct pairs
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +17,27 @@ from solonav.utils.validation import ConfigError, check_in
 SPLITS = ("train", "val", "test")
 
 
-def _model_samples(model_path: str | Path, data: str | Path, splits: Sequence[str]):
-    """The model, its record and the dataset's samples of ``splits`` cut on the model's own grid."""
+@dataclass
+class RankedModel:
+    """A reward model with a dataset's samples cut on its own grid: what ranking it needs, loaded once."""
+
+    path: str
+    net: object
+    record: dict
+    grid: object
+    samples: list
+    dataset_problems: list
+    splits: tuple[str, ...]
+    data: str
+
+    @property
+    def return_gamma(self) -> float:
+        return (self.record.get("train_config") or {}).get("return_gamma", 0.95)
+
+
+def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",)) -> RankedModel:
+    """Load a reward model (refused if its grid or features differ from this code's) and the samples of a
+    dataset's ``splits`` cut on its grid."""
     from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
     from solonav.features import FeatureStack, LocalGrid
@@ -36,27 +56,28 @@ def _model_samples(model_path: str | Path, data: str | Path, splits: Sequence[st
     samples = [s for split in splits for s in per_split[split]]
     if not samples:
         raise ConfigError(f"no {'/'.join(splits)} samples in {data}")
-    return net, record, stack, samples, dataset
+    return RankedModel(str(model_path), net, record, stack.grid, samples, list(dataset.problems), tuple(splits),
+                       str(data))
 
 
-def _return_gamma(record: dict) -> float:
-    return (record.get("train_config") or {}).get("return_gamma", 0.95)
-
-
-def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",)) -> dict:
-    """A reward model's ranking accuracy and per-move likelihood on the samples of a dataset's ``splits``."""
+def ranking_metrics(model: RankedModel) -> dict:
+    """A loaded model's ranking accuracy (all distinct pairs) and per-move likelihood of its samples."""
     from solonav.irl.medirl import SampleBatch, distinct_pairs
     from solonav.irl.train import _evaluate
     from solonav.mdp import GridMDP
 
-    net, record, stack, samples, dataset = _model_samples(model_path, data, splits)
-    batch = SampleBatch.from_samples(samples)
-    out = _evaluate(net, GridMDP(stack.grid.rows, stack.grid.cols), batch, distinct_pairs(batch.svcr.numpy()),
-                    _return_gamma(record))
-    out.update(model=str(model_path), split="+".join(splits),
-               ranking=(record.get("train_config") or {}).get("ranking"),
-               mean_svcr=float(np.mean(batch.svcr.numpy())), skipped_files=len(dataset.problems))
+    batch = SampleBatch.from_samples(model.samples)
+    out = _evaluate(model.net, GridMDP(model.grid.rows, model.grid.cols), batch, distinct_pairs(batch.svcr.numpy()),
+                    model.return_gamma)
+    out.update(model=model.path, split="+".join(model.splits),
+               ranking=(model.record.get("train_config") or {}).get("ranking"),
+               mean_svcr=float(np.mean(batch.svcr.numpy())), skipped_files=len(model.dataset_problems))
     return out
+
+
+def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",)) -> dict:
+    """A reward model's ranking accuracy and per-move likelihood on the samples of a dataset's ``splits``."""
+    return ranking_metrics(load_for_ranking(model_path, data, splits))
 
 
 def cluster_pair_counts(returns: np.ndarray, svcr: np.ndarray, cluster: np.ndarray,
@@ -165,10 +186,15 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
 CLUSTERS = ("case", "episode")
 
 
-def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",), *,
-                          cluster: str = "case", pairing: str = "all", resamples: int = 2000, seed: int = 0,
-                          level: float = 0.95) -> dict:
-    """:func:`bootstrap_ranking` for reward model files ({name: path}) on one dataset's ``splits``.
+def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",),
+                          **options) -> dict:
+    """:func:`compare_ranked` for reward model files ({name: path}) on one dataset's ``splits``."""
+    return compare_ranked({name: load_for_ranking(path, data, splits) for name, path in models.items()}, **options)
+
+
+def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pairing: str = "all",
+                   resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
+    """:func:`bootstrap_ranking` for loaded reward models ({name: model}).
 
     ``cluster="case"`` (default) resamples scenes: the demonstrations of one CrowdNav case by different
     demonstrators share its people and goal, so they are not independent; "episode" resamples demonstrations.
@@ -178,27 +204,23 @@ def compare_reward_models(models: dict[str, str | Path], data: str | Path, split
     the same scene at the start, different paths, so only the behaviour differs). The last two need
     ``cluster="case"``.
     """
-    from solonav.irl.medirl import PAIRINGS
+    import torch
+
+    from solonav.irl.medirl import PAIRINGS, SampleBatch, discounted_returns
 
     check_in("cluster", cluster, CLUSTERS)
     check_in("pairing", pairing, PAIRINGS)
     if pairing != "all" and cluster != "case":
         raise ConfigError(f"pairing={pairing!r} pairs samples within a case, so it needs cluster='case', "
                           f"got {cluster!r}")
-    import torch
-
-    from solonav.irl.medirl import SampleBatch, discounted_returns
-
     returns, svcr, groups = {}, {}, {}
-    for name, path in models.items():
-        net, record, _, samples, _ = _model_samples(path, data, splits)
-        if pairing == "start":
-            samples = [s for s in samples if s.t_start == 0]
+    for name, model in models.items():
+        samples = [s for s in model.samples if s.t_start == 0] if pairing == "start" else model.samples
         if not samples:
-            raise ConfigError(f"no samples to rank for {name!r} in {data}")
+            raise ConfigError(f"no samples to rank for {name!r} in {model.data}")
         batch = SampleBatch.from_samples(samples)
         with torch.no_grad():
-            returns[name] = discounted_returns(net(batch.features), batch, _return_gamma(record)).numpy()
+            returns[name] = discounted_returns(model.net(batch.features), batch, model.return_gamma).numpy()
         svcr[name] = batch.svcr.numpy()
         groups[name] = [s.case if cluster == "case" else s.episode_id for s in samples]
     out = bootstrap_ranking(returns, svcr, groups, within=pairing != "all", resamples=resamples, seed=seed,
