@@ -46,7 +46,7 @@ def register(sub) -> None:
                    help="which demonstrations to rank (all: every split, e.g. a dataset recorded for testing only)")
     p.add_argument("--compare", action="append", default=[], metavar="MODEL",
                    help="another reward model (repeatable): adds each accuracy and the difference --model - MODEL, "
-                        "with intervals from a paired bootstrap over episodes")
+                        "with intervals from a paired bootstrap (see --cluster)")
     p.add_argument("--pairing", choices=("all", "case", "start"), default="all",
                    help="all: any two samples (the paper's accuracy); case: two samples of one case; start: the first "
                         "segments of two demonstrations of one case (same scene, different paths: behaviour only)")

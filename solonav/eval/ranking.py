@@ -75,11 +75,6 @@ def ranking_metrics(model: RankedModel) -> dict:
     return out
 
 
-def evaluate_reward_model(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",)) -> dict:
-    """A reward model's ranking accuracy and per-move likelihood on the samples of a dataset's ``splits``."""
-    return ranking_metrics(load_for_ranking(model_path, data, splits))
-
-
 def cluster_pair_counts(returns: np.ndarray, svcr: np.ndarray, cluster: np.ndarray,
                         clusters: int) -> tuple[np.ndarray, np.ndarray]:
     """Pair counts between clusters [clusters, clusters]: ``correct[a, b]`` counts the ordered pairs (i in a,
@@ -206,7 +201,7 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
     """
     import torch
 
-    from solonav.irl.medirl import PAIRINGS, SampleBatch, discounted_returns
+    from solonav.irl.medirl import PAIRINGS, SampleBatch, discounted_returns, pairing_scope
 
     check_in("cluster", cluster, CLUSTERS)
     check_in("pairing", pairing, PAIRINGS)
@@ -214,8 +209,10 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
         raise ConfigError(f"pairing={pairing!r} pairs samples within a case, so it needs cluster='case', "
                           f"got {cluster!r}")
     returns, svcr, groups = {}, {}, {}
+    within = False
     for name, model in models.items():
-        samples = [s for s in model.samples if s.t_start == 0] if pairing == "start" else model.samples
+        kept, within = pairing_scope(model.samples, pairing)
+        samples = [model.samples[k] for k in kept]
         if not samples:
             raise ConfigError(f"no samples to rank for {name!r} in {model.data}")
         batch = SampleBatch.from_samples(samples)
@@ -223,7 +220,7 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
             returns[name] = discounted_returns(model.net(batch.features), batch, model.return_gamma).numpy()
         svcr[name] = batch.svcr.numpy()
         groups[name] = [s.case if cluster == "case" else s.episode_id for s in samples]
-    out = bootstrap_ranking(returns, svcr, groups, within=pairing != "all", resamples=resamples, seed=seed,
+    out = bootstrap_ranking(returns, svcr, groups, within=within, resamples=resamples, seed=seed,
                             level=level)
     return {"cluster": cluster, "pairing": pairing, **out}
 

@@ -129,8 +129,9 @@ def distinct_pairs(svcr: np.ndarray, *, min_gap: float = 1e-9) -> np.ndarray:
 PAIRINGS = ("all", "case", "start")
 
 
-def ranking_pairs(samples: list, pairing: str = "all") -> np.ndarray:
-    """The index pairs of ``samples`` to rank, (K, 2), all with different SVCR.
+def pairing_scope(samples: list, pairing: str = "all") -> tuple[np.ndarray, bool]:
+    """Which samples a pairing ranks and whether only pairs within one case count: the single definition of the
+    pairings, for training (:func:`ranking_pairs`) and evaluation (``solonav.eval.ranking``).
 
     "all": any two samples (the paper). "case": two samples of the same case (``DemoSample.case``: one scene,
     driven by several demonstrators). "start": the first segments of two demonstrations of the same case, which
@@ -138,15 +139,20 @@ def ranking_pairs(samples: list, pairing: str = "all") -> np.ndarray:
     """
     if pairing not in PAIRINGS:
         raise ConfigError(f"pairing must be one of {list(PAIRINGS)}, got {pairing!r}")
-    pairs = distinct_pairs(np.array([s.svcr for s in samples], dtype=float))
-    if pairing == "all" or len(pairs) == 0:
-        return pairs
-    cases = np.array([s.case for s in samples])
-    keep = cases[pairs[:, 0]] == cases[pairs[:, 1]]
     if pairing == "start":
-        first = np.array([s.t_start == 0 for s in samples])
-        keep &= first[pairs[:, 0]] & first[pairs[:, 1]]
-    return pairs[keep]
+        return np.array([k for k, s in enumerate(samples) if s.t_start == 0], dtype=int), True
+    return np.arange(len(samples)), pairing == "case"
+
+
+def ranking_pairs(samples: list, pairing: str = "all") -> np.ndarray:
+    """The index pairs of ``samples`` that ``pairing`` ranks (:func:`pairing_scope`), (K, 2), all with different
+    SVCR."""
+    kept, within_case = pairing_scope(samples, pairing)
+    pairs = kept[distinct_pairs(np.array([samples[k].svcr for k in kept], dtype=float))]
+    if within_case and len(pairs):
+        cases = np.array([s.case for s in samples])
+        pairs = pairs[cases[pairs[:, 0]] == cases[pairs[:, 1]]]
+    return pairs.reshape(-1, 2)
 
 
 def path_log_likelihoods(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch,
