@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # The T-DIRL vs DIRL pipeline: demonstrations of uneven quality from every scripted demonstrator, SoLo T-DIRL
 # (T-MEDIRL) and SoLo DIRL (MEDIRL) trained on the same data, and both measured on held-out pairs.
-#   bash scripts/irl_pipeline.sh [OUT_DIR] [EPISODES_PER_DEMONSTRATOR]
+#   bash scripts/irl_pipeline.sh [OUT_DIR] [EPISODES_PER_DEMONSTRATOR] [SCENARIO]
+# SCENARIO: circle_crossing (default, 5 ORCA people) or hall (the paper's PedSim-like training scene: social-force
+# crowd, groups, a queue, pillars and tables).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/irl}
 episodes=${2:-60}
+scenario=${3:-circle_crossing}
 bin=${SOLONAV:-.venv/bin/solonav}
 mkdir -p "$out"
 for demonstrator in careful normal timid hurried reckless sf_polite sf_pushy noisy; do
-  "$bin" demos collect --demonstrator "$demonstrator" --scenario circle_crossing --split train \
+  "$bin" demos collect --demonstrator "$demonstrator" --scenario "$scenario" --split train \
     --episodes "$episodes" --out "$out/demos" --quiet --workers 2
 done
 "$bin" demos info "$out/demos"

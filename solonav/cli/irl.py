@@ -139,7 +139,7 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         return 0
     for key, value in out.items():
         if not isinstance(value, dict | list):
-            print(f"{key:<18} {value}")
+            print(f"{key:<28} {value}")
     level = round(100 * boot["level"])
     which = "all pairs" if args.pairing == "all" else f"{args.pairing} pairs"
     print(f"{which}, {level} % intervals from a bootstrap over {boot['clusters']} {boot['cluster']}s:")

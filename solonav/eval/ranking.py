@@ -61,14 +61,28 @@ def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[
 
 
 def ranking_metrics(model: RankedModel) -> dict:
-    """A loaded model's ranking accuracy (all distinct pairs) and per-move likelihood of its samples."""
-    from solonav.irl.medirl import SampleBatch, distinct_pairs
+    """A loaded model's ranking accuracy (all distinct pairs), per-move likelihood and expected value difference
+    of its samples.
+
+    The value difference of a demonstration is how far its discounted return falls below the best path of the
+    same number of moves from its start under the learned reward; ``value_difference_per_spread`` divides each
+    by its map's reward spread (max - min), so that rewards of different scales compare.
+    """
+    import torch
+
+    from solonav.irl.medirl import SampleBatch, distinct_pairs, value_differences
     from solonav.irl.train import _evaluate
     from solonav.mdp import GridMDP
 
     batch = SampleBatch.from_samples(model.samples)
     out = _evaluate(model.net, GridMDP(model.grid.rows, model.grid.cols), batch, distinct_pairs(batch.svcr.numpy()),
                     model.return_gamma)
+    with torch.no_grad():
+        reward = model.net(batch.features).double()
+    evd = value_differences(reward, batch, model.return_gamma)
+    flat = reward.reshape(len(batch), -1)
+    spread = (flat.amax(-1) - flat.amin(-1)).clamp(min=1e-12)
+    out.update(value_difference=float(evd.mean()), value_difference_per_spread=float((evd / spread).mean()))
     out.update(model=model.path, split="+".join(model.splits),
                ranking=(model.record.get("train_config") or {}).get("ranking"),
                mean_svcr=float(np.mean(batch.svcr.numpy())), skipped_files=len(model.dataset_problems))

@@ -99,6 +99,41 @@ def discounted_returns(reward: torch.Tensor, batch: SampleBatch, gamma: float) -
     return (cell_rewards * discounts).sum(-1)
 
 
+def best_returns(reward: torch.Tensor, starts: torch.Tensor, horizons: torch.Tensor, gamma: float) -> torch.Tensor:
+    """max over every path of ``horizons[b]`` moves (stay, up, down, left, right) from ``starts[b]`` of
+    sum_t gamma^t r_b(s_t), for maps [B, H, W] at once (hard finite-horizon value iteration, no grad).
+
+    With k moves to go V_k = r + gamma * max(V_{k-1} over the cell and its neighbours), V_0 = r; a sample with
+    horizon L reads V_L at its start.
+    """
+    with torch.no_grad():
+        r = reward.detach().double()
+        batch, h, w = r.shape
+        value = r.clone()
+        best = torch.full((batch,), -torch.inf, dtype=torch.float64)
+        rows, cols = starts // w, starts % w
+        index = torch.arange(batch)
+        t_max = int(horizons.max()) if len(horizons) else 0
+        for k in range(t_max + 1):
+            done = horizons == k
+            best = torch.where(done, value[index, rows, cols], best)
+            if k == t_max:
+                break
+            pad = F.pad(value, (1, 1, 1, 1), value=-torch.inf)
+            neighbours = torch.stack([value, pad[:, :-2, 1:-1], pad[:, 2:, 1:-1], pad[:, 1:-1, :-2], pad[:, 1:-1, 2:]])
+            value = r + gamma * neighbours.amax(0)
+    return best
+
+
+def value_differences(reward: torch.Tensor, batch: SampleBatch, gamma: float) -> torch.Tensor:
+    """Expected value difference [B] of each demonstration under a reward: the best discounted return over
+    paths of its own number of moves from its start cell, minus its own return (>= 0; 0 when the demonstration
+    is optimal for the reward)."""
+    maps = reward.detach().reshape(len(batch), *reward.shape[-2:]).double()
+    best = best_returns(maps, batch.paths[:, 0], batch.lengths - 1, gamma)
+    return best - discounted_returns(maps, batch, gamma)
+
+
 def ranking_loss(returns_i: torch.Tensor, returns_j: torch.Tensor, svcr_i: torch.Tensor,
                  svcr_j: torch.Tensor) -> torch.Tensor:
     """Equation 5 averaged over pairs: -log(exp(R_better) / (exp(R_i) + exp(R_j))), better = lower SVCR."""

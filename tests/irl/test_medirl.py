@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import torch
@@ -10,6 +12,7 @@ from solonav.demos.samples import DemoSample
 from solonav.irl import RewardNet, RewardNetConfig
 from solonav.irl.medirl import (
     SampleBatch,
+    best_returns,
     discounted_returns,
     distinct_pairs,
     expected_svf_per_horizon,
@@ -17,6 +20,7 @@ from solonav.irl.medirl import (
     pair_accuracy,
     path_log_likelihoods,
     ranking_loss,
+    value_differences,
 )
 from solonav.mdp import GridMDP, expected_svf, path_log_likelihood, soft_value_iteration
 from solonav.utils.validation import ConfigError
@@ -65,6 +69,40 @@ def test_discounted_returns_by_hand():
     reward = torch.arange(9, dtype=torch.float64).reshape(1, 3, 3)
     batch = SampleBatch.from_samples([sample([7, 4, 1])])
     assert float(discounted_returns(reward, batch, 0.5)[0]) == pytest.approx(7 + 0.5 * 4 + 0.25 * 1)
+
+
+def _brute_force_best(mdp: GridMDP, reward: np.ndarray, start: int, moves: int, gamma: float) -> float:
+    """Every sequence of ``moves`` actions from ``start``, enumerated."""
+    succ = mdp.successors()
+    best = -np.inf
+    for actions in itertools.product(range(mdp.n_actions), repeat=moves):
+        s, total = start, reward[start]
+        for t, a in enumerate(actions, start=1):
+            s = succ[s, a]
+            total += gamma**t * reward[s]
+        best = max(best, total)
+    return float(best)
+
+
+@pytest.mark.parametrize("rows, cols, gamma", [(3, 3, 0.95), (2, 4, 1.0), (3, 2, 0.5)])
+def test_best_returns_equal_brute_force_enumeration(rows, cols, gamma):
+    mdp = GridMDP(rows, cols)
+    rng = np.random.default_rng(rows * 10 + cols)
+    maps = rng.normal(size=(12, rows, cols))
+    starts = rng.integers(rows * cols, size=12)
+    horizons = np.arange(12) % 5
+    best = best_returns(torch.tensor(maps), torch.tensor(starts), torch.tensor(horizons), gamma)
+    for b in range(12):
+        expected = _brute_force_best(mdp, maps[b].ravel(), int(starts[b]), int(horizons[b]), gamma)
+        assert float(best[b]) == pytest.approx(expected, abs=1e-12)
+
+
+def test_value_difference_is_zero_for_the_best_path_and_positive_otherwise():
+    reward = torch.tensor([[[0.0, 0.0, 0.0], [0.0, 5.0, 0.0], [1.0, 0.0, 0.0]]], dtype=torch.float64).repeat(2, 1, 1)
+    batch = SampleBatch.from_samples([sample([7, 4, 4]), sample([7, 6, 6])])  # to the 5 and stay / to the 1
+    evd = value_differences(reward, batch, 0.5)
+    assert float(evd[0]) == pytest.approx(0.0)
+    assert float(evd[1]) == pytest.approx((0 + 0.5 * 5 + 0.25 * 5) - (0 + 0.5 * 1 + 0.25 * 1))
 
 
 def test_ranking_loss_by_hand_and_pair_accuracy():

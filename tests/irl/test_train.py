@@ -154,7 +154,8 @@ def test_eval_irl_command(tmp_path, small_dataset):
             check=True)
     out = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--json", check=True)
     result = json.loads(out.stdout)
-    assert {"ranking_accuracy", "pairs", "nll_per_move", "samples"} <= set(result)
+    assert {"ranking_accuracy", "pairs", "nll_per_move", "samples", "value_difference"} <= set(result)
+    assert result["value_difference"] >= 0 and 0 <= result["value_difference_per_spread"]
     low, high = result["ranking_accuracy_ci"]
     assert low <= result["ranking_accuracy"] <= high
     run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "d.pt"), "--steps", "20", "--quiet",
