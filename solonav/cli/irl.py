@@ -54,6 +54,9 @@ def register(sub) -> None:
     p.add_argument("--cluster", choices=("case", "episode"), default="case",
                    help="what the bootstrap resamples: scenes (one CrowdNav case, every demonstrator) or episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
+    p.add_argument("--best-level", action="store_true",
+                   help="rank with the constant added to each model's reward that ranks these pairs best (an oracle "
+                        "for the level MEDIRL never sees, given to every model alike): what the reward's shape ranks")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_irl)
 
@@ -124,9 +127,12 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     models = {name: load_for_ranking(name, args.data, splits) for name in names}
     out = ranking_metrics(models[args.model])
     boot = compare_ranked(models, cluster=args.cluster, pairing=args.pairing, resamples=args.bootstrap,
-                          seed=args.seed)
+                          seed=args.seed, best_levels=args.best_level)
     mine = boot["models"][args.model]
-    if args.pairing == "all":
+    if args.best_level:
+        out["reward_levels"] = boot["reward_levels"]
+        out[f"ranking_accuracy_{args.pairing}_pairs_at_best_level"] = mine
+    elif args.pairing == "all":
         out["ranking_accuracy_ci"] = mine["ci"]
     else:
         out[f"ranking_accuracy_{args.pairing}_pairs"] = mine
@@ -142,11 +148,14 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
             print(f"{key:<28} {value}")
     level = round(100 * boot["level"])
     which = "all pairs" if args.pairing == "all" else f"{args.pairing} pairs"
+    if args.best_level:
+        which += ", every reward at its best constant level"
     print(f"{which}, {level} % intervals from a bootstrap over {boot['clusters']} {boot['cluster']}s:")
     for name, figures in {args.model: mine, **out.get("compared", {})}.items():
         low, high = figures["ci"]
+        shift = f" (level {boot['reward_levels'][name]:+.3f})" if args.best_level else ""
         print(f"  {name}: accuracy {100 * figures['accuracy']:.1f} % [{100 * low:.1f}, {100 * high:.1f}] "
-              f"over {figures['pairs']} pairs")
+              f"over {figures['pairs']} pairs{shift}")
     for name, figures in out.get("differences", {}).items():
         low, high = figures["ci"]
         print(f"  {name}: {100 * figures['value']:+.1f} points [{100 * low:+.1f}, {100 * high:+.1f}], "

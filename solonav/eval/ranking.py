@@ -195,6 +195,41 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
 CLUSTERS = ("case", "episode")
 
 
+LEVEL_GRID = np.arange(-40, 41) / 10  # constant levels tried, in units of the reward's per-cell spread (std)
+
+
+def best_level(returns: np.ndarray, discounts: np.ndarray, svcr: np.ndarray, groups: Sequence[str] | None = None,
+               scale: float = 1.0, grid: np.ndarray = LEVEL_GRID) -> tuple[float, float]:
+    """The constant reward level c (from ``scale * grid``) whose returns ``returns + c * discounts`` rank the
+    distinct pairs best, and that accuracy; ``groups``: only pairs inside a group count. Ties between levels go
+    to the one nearest 0.
+
+    Adding c to every cell adds c * sum_t gamma^t to a path's return: longer paths gain, so the level alone
+    decides part of any ranking. MEDIRL never sees it (the planner ignores it too); T-MEDIRL's ranking term sets
+    it. Scoring every model at its best level separates what a reward's shape ranks from what its level does.
+    """
+    returns, discounts, svcr = (np.asarray(a, dtype=float) for a in (returns, discounts, svcr))
+    rows = np.flatnonzero(svcr > svcr.min()) if len(svcr) else np.zeros(0, int)  # only these can be the worse one
+    worse = svcr[rows, None] > svcr[None, :]
+    if groups is not None:
+        labels = np.unique(np.asarray(groups), return_inverse=True)[1]
+        worse &= labels[rows, None] == labels[None, :]
+    total = int(worse.sum())
+    if total == 0:
+        raise ConfigError("no pairs with different SVCR to choose a level on")
+    levels = scale * np.asarray(grid, dtype=float)
+    levels = levels[np.argsort(np.abs(levels), kind="stable")]
+    best = (-1.0, 0.0)
+    for c in levels:
+        shifted = returns + c * discounts
+        right = int((worse & (shifted[rows, None] < shifted[None, :])).sum())
+        if right / total > best[0]:
+            best = (right / total, float(c))
+    return best[1], best[0]
+
+
+
+
 def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",),
                           **options) -> dict:
     """:func:`compare_ranked` for reward model files ({name: path}) on one dataset's ``splits``."""
@@ -202,7 +237,7 @@ def compare_reward_models(models: dict[str, str | Path], data: str | Path, split
 
 
 def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pairing: str = "all",
-                   resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
+                   resamples: int = 2000, seed: int = 0, level: float = 0.95, best_levels: bool = False) -> dict:
     """:func:`bootstrap_ranking` for loaded reward models ({name: model}).
 
     ``cluster="case"`` (default) resamples scenes: the demonstrations of one CrowdNav case by different
@@ -212,6 +247,9 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
     demonstrators or at different times) or "start" (the first segments of two demonstrations of the same case:
     the same scene at the start, different paths, so only the behaviour differs). The last two need
     ``cluster="case"``.
+
+    ``best_levels``: score every model with the constant added to its reward that ranks these very pairs best
+    (:func:`best_level`; an oracle for the free level, given to every model alike), reported as ``reward_levels``.
     """
     import torch
 
@@ -222,7 +260,7 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
     if pairing != "all" and cluster != "case":
         raise ConfigError(f"pairing={pairing!r} pairs samples within a case, so it needs cluster='case', "
                           f"got {cluster!r}")
-    returns, svcr, groups = {}, {}, {}
+    returns, svcr, groups, levels = {}, {}, {}, {}
     within = False
     for name, model in models.items():
         kept, within = pairing_scope(model.samples, pairing)
@@ -231,11 +269,19 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
             raise ConfigError(f"no samples to rank for {name!r} in {model.data}")
         batch = SampleBatch.from_samples(samples)
         with torch.no_grad():
-            returns[name] = discounted_returns(model.net(batch.features), batch, model.return_gamma).numpy()
+            reward = model.net(batch.features)
+            returns[name] = discounted_returns(reward, batch, model.return_gamma).numpy()
         svcr[name] = batch.svcr.numpy()
         groups[name] = [s.case if cluster == "case" else s.episode_id for s in samples]
+        if best_levels:
+            discounts = discounted_returns(torch.ones_like(reward), batch, model.return_gamma).numpy()
+            levels[name], _ = best_level(returns[name], discounts, svcr[name], groups[name] if within else None,
+                                         scale=float(reward.std()))
+            returns[name] = returns[name] + levels[name] * discounts
     out = bootstrap_ranking(returns, svcr, groups, within=within, resamples=resamples, seed=seed,
                             level=level)
+    if best_levels:
+        out["reward_levels"] = levels
     return {"cluster": cluster, "pairing": pairing, **out}
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solonav.eval.ranking import bootstrap_ranking, weighted_pair_accuracy
+from solonav.eval.ranking import LEVEL_GRID, best_level, bootstrap_ranking, weighted_pair_accuracy
 from solonav.irl.medirl import distinct_pairs, pair_accuracy
 from solonav.utils.validation import ConfigError
 
@@ -78,3 +78,37 @@ def test_within_cluster_accuracy_equals_enumerating_pairs_inside_each_cluster():
                         right += returns[worse] < returns[better]
                         total += 1
         np.testing.assert_allclose(value, right / total if total else np.nan, atol=1e-12, equal_nan=True)
+
+
+def _enumerated_accuracy(returns, svcr, groups=None) -> float:
+    right = total = 0
+    for i in range(len(svcr)):
+        for j in range(len(svcr)):
+            if svcr[i] > svcr[j] and (groups is None or groups[i] == groups[j]):
+                total += 1
+                right += returns[i] < returns[j]
+    return right / total
+
+
+@pytest.mark.parametrize("within", [False, True])
+def test_best_level_is_the_best_of_the_grid_by_enumeration(within):
+    rng = np.random.default_rng(3)
+    n = 40
+    returns, discounts = rng.normal(size=n), rng.integers(2, 6, size=n).astype(float)
+    svcr = np.where(rng.random(n) < 0.3, rng.random(n), 0.0)
+    groups = list(rng.integers(4, size=n)) if within else None
+    level, accuracy = best_level(returns, discounts, svcr, groups, scale=0.5)
+    scores = {c: _enumerated_accuracy(returns + c * discounts, svcr, groups) for c in 0.5 * LEVEL_GRID}
+    assert accuracy == pytest.approx(max(scores.values()))
+    assert scores[min(scores, key=lambda c: (-scores[c], abs(c)))] == pytest.approx(accuracy)
+    assert _enumerated_accuracy(returns + level * discounts, svcr, groups) == pytest.approx(accuracy)
+
+
+def test_best_level_by_hand():
+    # Equal returns; the worse sample has the longer path, so only a negative level ranks the pair right.
+    level, accuracy = best_level(np.zeros(2), np.array([3.0, 1.0]), np.array([1.0, 0.0]))
+    assert level < 0 and accuracy == 1.0
+    level, accuracy = best_level(np.zeros(2), np.array([1.0, 3.0]), np.array([1.0, 0.0]))
+    assert level > 0 and accuracy == 1.0
+    with pytest.raises(ConfigError, match="no pairs"):
+        best_level(np.zeros(2), np.ones(2), np.zeros(2))

@@ -166,6 +166,13 @@ def test_eval_irl_command(tmp_path, small_dataset):
     other = both["compared"][str(tmp_path / "d.pt")]["accuracy"]
     assert diff["value"] == pytest.approx(both["ranking_accuracy"] - other)
     assert diff["ci"][0] <= diff["value"] <= diff["ci"][1]
+    leveled = json.loads(run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--compare", str(tmp_path / "d.pt"),
+                                 "--data", str(small_dataset), "--json", "--bootstrap", "50", "--best-level",
+                                 check=True).stdout)
+    assert set(leveled["reward_levels"]) == {str(tmp_path / "m.pt"), str(tmp_path / "d.pt")}
+    # Level 0 is among those tried, so no model ranks worse at its best level than at its own.
+    assert leveled["ranking_accuracy_all_pairs_at_best_level"]["accuracy"] >= both["ranking_accuracy"] - 1e-12
+    assert leveled["compared"][str(tmp_path / "d.pt")]["accuracy"] >= other - 1e-12
     start = json.loads(run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--json",
                                "--split", "all", "--pairing", "start", "--bootstrap", "50", check=True).stdout)
     assert start["bootstrap"]["pairing"] == "start" and start["bootstrap"]["clusters"] == 6
