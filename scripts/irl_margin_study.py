@@ -17,6 +17,12 @@ Four measurements on one dataset (3 x 3 cells of 1 m, the training defaults, see
    and both in closed loop.
 7. pairing: T-DIRL trained on all pairs, on pairs within a case, or on same-start pairs (``--pairing``), and DIRL,
    each ranked on all / within-case / same-start pairs of ``--held-out`` (default: DEMOS' test split).
+8. per-cell ceiling and level, on ``--held-out``: the best *linear per-cell* reward for the ranking (a ranker of
+   the discounted feature sums along the path and of the discount sum, i.e. r = w . phi + c, trained directly on
+   the training pairs, picked on validation), against T-DIRL and DIRL at their own level and each at the constant
+   level that ranks the held-out pairs best (``eval-irl --best-level``).
+
+``--parts 1,8`` runs only those parts.
 """
 
 from __future__ import annotations
@@ -65,9 +71,19 @@ def sample_vectors(samples: list) -> torch.Tensor:
     return torch.tensor(np.array(rows), dtype=torch.float32)
 
 
-def supervised_ranker(splits: dict, hidden: int, seed: int, steps: int = 3000) -> dict:
+def path_vectors(samples: list) -> torch.Tensor:
+    """What a linear per-cell reward r = w . phi + c sees of a sample: sum_t gamma^t phi(s_t) and sum_t gamma^t."""
+    rows = []
+    for s in samples:
+        discounts = GAMMA ** np.arange(len(s.path))
+        features = s.features.reshape(len(s.features), -1)[:, s.path]
+        rows.append(np.concatenate([(features * discounts).sum(axis=1), [discounts.sum()]]))
+    return torch.tensor(np.array(rows), dtype=torch.float32)
+
+
+def supervised_ranker(splits: dict, hidden: int, seed: int, steps: int = 3000, vectors=None) -> dict:
     """A ranker of whole samples trained on the training pairs with the ranking loss itself; best on validation."""
-    x = {k: sample_vectors(v) for k, v in splits.items()}
+    x = {k: (vectors or sample_vectors)(v) for k, v in splits.items()}
     mean, std = x["train"].mean(0), x["train"].std(0) + 1e-6
     x = {k: (v - mean) / std for k, v in x.items()}
     svcr = np.array([s.svcr for s in splits["train"]])
@@ -127,96 +143,130 @@ def main(argv: list[str] | None = None) -> int:
                         help="part 7: a dataset never trained on, ranked whole (e.g. demonstrations on CrowdNav test "
                              "cases); default: DEMOS' test split")
     parser.add_argument("--json", default=None, help="also write every figure to this JSON file")
+    parser.add_argument("--parts", default="1,2,3,4,5,6,7,8", help="which parts to run, e.g. 1,8")
     args = parser.parse_args(argv)
+    parts = {int(p) for p in args.parts.split(",")}
     torch.set_num_threads(1)  # as `solonav train`: the same figures as the shipped models' runs
     stack = FeatureStack(LocalGrid(3, 3, 1.0))
     splits = load_samples(DemoDataset.open(args.data), stack)
     report: dict = {"data": args.data, "samples": {k: len(v) for k, v in splits.items()}}
     tmp = Path(tempfile.mkdtemp(prefix="margin-"))
-
-    print("## 1. ceiling: rankers trained directly on the pairs (train / val / test %)")
-    report["ceiling"] = {}
-    for name, hidden in (("linear", 0), ("mlp64", 64)):
-        for seed in (0, 1):
-            best = supervised_ranker(splits, hidden, seed)
-            report["ceiling"][f"{name} seed {seed}"] = best
-            print(f"{name:7s} seed {seed}: {best['train']:.1f} / {best['val']:.1f} / {best['test']:.1f}", flush=True)
-
-    print("## 2. demonstrator mixes: T-DIRL vs DIRL (val / test %)")
-    report["mixes"] = {}
-    everyone = sorted({s.demonstrator for s in splits["train"]})
-    for label, names in (("all 8", everyone), ("3 good", GOOD), ("3 bad", BAD), ("3 bad + careful", (*BAD, "careful"))):
-        subset = {k: [s for s in v if s.demonstrator in names] for k, v in splits.items()}
-        row = {m: fit(subset, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")[1] for m in ("tdirl", "dirl")}
-        report["mixes"][label] = row
-        print(f"{label:16s} T-DIRL {row['tdirl']['val']:.1f} / {row['tdirl']['test']:.1f}   "
-              f"DIRL {row['dirl']['val']:.1f} / {row['dirl']['test']:.1f}", flush=True)
-
-    print("## 3. reward level: held-out test accuracy with c added to every cell")
-    levels = (-3.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0)
-    report["level"] = {}
-    for m in ("tdirl", "dirl"):
-        net, _ = fit(splits, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")
-        row = {c: accuracy(returns(net, splits["test"], c), splits["test"]) for c in levels}
-        report["level"][m] = row
-        print(f"{m:6s} " + "  ".join(f"{c:+.1f}: {a:.1f}" for c, a in row.items()), flush=True)
-
-    print(f"## 4. scene bias: accuracy (val / test %) and the planner on {args.episodes} visible validation cases")
-    report["scene_bias"] = {}
-    for weight in (0.0, 10.0, 30.0, 100.0):
-        path = tmp / f"scene_bias_{weight:g}.pt"
-        _, acc = fit(splits, stack.spec, path, scene_bias=True, ranking=weight > 0, ranking_weight=weight)
-        planner = closed_loop(path, args.episodes)
-        report["scene_bias"][f"{weight:g}"] = {**acc, **planner}
-        print(f"weight {weight:5g}: {acc['val']:.1f} / {acc['test']:.1f}  success {planner['success_rate']:.2f} "
-              f"timeouts {planner['timeout_rate']:.2f} time {planner['nav_time']:.2f} s "
-              f"invasion {planner['invasion_rate']:.3f}/m SVCR {planner['svcr']:.3f}", flush=True)
-    print("## 5. SVCR thresholds (x 2 m/s^2 and 4 rad/s^2): share of zero-SVCR training samples, test accuracy")
-    report["thresholds"] = {}
     dataset = DemoDataset.open(args.data)
-    for scale in (0.5, 1.0, 2.0):
-        default = SVCRConfig()
-        thresholds = SVCRConfig(accel_threshold=default.accel_threshold * scale,
-                                angular_accel_threshold=default.angular_accel_threshold * scale)
-        relabelled = load_samples(dataset, stack, thresholds)
-        zero = float(np.mean([s.svcr == 0 for s in relabelled["train"]]))
-        row = {m: fit(relabelled, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")[1]["test"]
-               for m in ("tdirl", "dirl")}
-        report["thresholds"][f"{scale:g}"] = {"zero_share": zero, **row}
-        print(f"x {scale:g}: zero {zero:.2f}  T-DIRL {row['tdirl']:.1f}  DIRL {row['dirl']:.1f}", flush=True)
-    print("## 6. grids of 3 m x 3 m: test accuracy (95 % interval over cases), T-DIRL - DIRL, and in closed loop")
-    report["grids"] = {}
-    for rows in (3, 6, 9):
-        grid_stack = FeatureStack(LocalGrid(rows, rows, 3.0 / rows))
-        cut = splits if rows == 3 else load_samples(dataset, grid_stack)
-        paths = {m: tmp / f"grid{rows}_{m}.pt" for m in ("tdirl", "dirl")}
-        for m, path in paths.items():
-            fit(cut, grid_stack.spec, path, ranking=m == "tdirl")
-        boot = compare_reward_models(paths, args.data, ("test",))
-        row = {"models": boot["models"], "margin": boot["differences"]["tdirl - dirl"],
-               "closed_loop": {m: closed_loop(path, args.episodes) for m, path in paths.items()}}
-        report["grids"][f"{rows}x{rows}"] = row
-        text = "  ".join(f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
-                         for m, f in row["models"].items())
-        loop = "  ".join(f"{m}: invasion {c['invasion_rate']:.3f}/m SVCR {c['svcr']:.3f} "
-                         f"success {c['success_rate']:.2f}" for m, c in row["closed_loop"].items())
-        margin = row["margin"]
-        print(f"{rows}x{rows} @ {3 / rows:.2f} m: {text}  margin {100 * margin['value']:+.1f} "
-              f"({100 * margin['ci'][0]:+.1f} to {100 * margin['ci'][1]:+.1f});  {loop}", flush=True)
     held_out, held_splits = (args.held_out, ("train", "val", "test")) if args.held_out else (args.data, ("test",))
-    print(f"## 7. training pairs: test accuracy (95 % interval over cases) on all / case / start pairs of {held_out}")
-    report["pairing"] = {}
-    models = {"dirl": tmp / "pair_dirl.pt"}
-    fit(splits, stack.spec, models["dirl"], ranking=False)
-    for pairing in ("all", "case", "start"):
-        models[f"tdirl-{pairing}"] = tmp / f"pair_tdirl_{pairing}.pt"
-        fit(splits, stack.spec, models[f"tdirl-{pairing}"], pairing=pairing)
-    for pairing in ("all", "case", "start"):
-        boot = compare_reward_models(models, held_out, held_splits, pairing=pairing)
-        report["pairing"][pairing] = boot["models"]
-        print(f"{pairing:5s} pairs: " + "  ".join(
-            f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
-            for m, f in boot["models"].items()) + f"  [{boot['models']['dirl']['pairs']} pairs]", flush=True)
+
+    if 1 in parts:
+        print("## 1. ceiling: rankers trained directly on the pairs (train / val / test %)")
+        report["ceiling"] = {}
+        for name, hidden in (("linear", 0), ("mlp64", 64)):
+            for seed in (0, 1):
+                best = supervised_ranker(splits, hidden, seed)
+                report["ceiling"][f"{name} seed {seed}"] = best
+                print(f"{name:7s} seed {seed}: {best['train']:.1f} / {best['val']:.1f} / {best['test']:.1f}",
+                      flush=True)
+
+    if 2 in parts:
+        print("## 2. demonstrator mixes: T-DIRL vs DIRL (val / test %)")
+        report["mixes"] = {}
+        everyone = sorted({s.demonstrator for s in splits["train"]})
+        mixes = (("all 8", everyone), ("3 good", GOOD), ("3 bad", BAD), ("3 bad + careful", (*BAD, "careful")))
+        for label, names in mixes:
+            subset = {k: [s for s in v if s.demonstrator in names] for k, v in splits.items()}
+            row = {m: fit(subset, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")[1] for m in ("tdirl", "dirl")}
+            report["mixes"][label] = row
+            print(f"{label:16s} T-DIRL {row['tdirl']['val']:.1f} / {row['tdirl']['test']:.1f}   "
+                  f"DIRL {row['dirl']['val']:.1f} / {row['dirl']['test']:.1f}", flush=True)
+
+    if 3 in parts:
+        print("## 3. reward level: held-out test accuracy with c added to every cell")
+        levels = (-3.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0)
+        report["level"] = {}
+        for m in ("tdirl", "dirl"):
+            net, _ = fit(splits, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")
+            row = {c: accuracy(returns(net, splits["test"], c), splits["test"]) for c in levels}
+            report["level"][m] = row
+            print(f"{m:6s} " + "  ".join(f"{c:+.1f}: {a:.1f}" for c, a in row.items()), flush=True)
+
+    if 4 in parts:
+        print(f"## 4. scene bias: accuracy (val / test %) and the planner on {args.episodes} visible validation cases")
+        report["scene_bias"] = {}
+        for weight in (0.0, 10.0, 30.0, 100.0):
+            path = tmp / f"scene_bias_{weight:g}.pt"
+            _, acc = fit(splits, stack.spec, path, scene_bias=True, ranking=weight > 0, ranking_weight=weight)
+            planner = closed_loop(path, args.episodes)
+            report["scene_bias"][f"{weight:g}"] = {**acc, **planner}
+            print(f"weight {weight:5g}: {acc['val']:.1f} / {acc['test']:.1f}  success {planner['success_rate']:.2f} "
+                  f"timeouts {planner['timeout_rate']:.2f} time {planner['nav_time']:.2f} s "
+                  f"invasion {planner['invasion_rate']:.3f}/m SVCR {planner['svcr']:.3f}", flush=True)
+    if 5 in parts:
+        print("## 5. SVCR thresholds (x 2 m/s^2 and 4 rad/s^2): share of zero-SVCR training samples, test accuracy")
+        report["thresholds"] = {}
+        for scale in (0.5, 1.0, 2.0):
+            default = SVCRConfig()
+            thresholds = SVCRConfig(accel_threshold=default.accel_threshold * scale,
+                                    angular_accel_threshold=default.angular_accel_threshold * scale)
+            relabelled = load_samples(dataset, stack, thresholds)
+            zero = float(np.mean([s.svcr == 0 for s in relabelled["train"]]))
+            row = {m: fit(relabelled, stack.spec, tmp / f"{m}.pt", ranking=m == "tdirl")[1]["test"]
+                   for m in ("tdirl", "dirl")}
+            report["thresholds"][f"{scale:g}"] = {"zero_share": zero, **row}
+            print(f"x {scale:g}: zero {zero:.2f}  T-DIRL {row['tdirl']:.1f}  DIRL {row['dirl']:.1f}", flush=True)
+    if 6 in parts:
+        print("## 6. grids of 3 m x 3 m: test accuracy (95 % interval over cases), T-DIRL - DIRL, and in closed loop")
+        report["grids"] = {}
+        for rows in (3, 6, 9):
+            grid_stack = FeatureStack(LocalGrid(rows, rows, 3.0 / rows))
+            cut = splits if rows == 3 else load_samples(dataset, grid_stack)
+            paths = {m: tmp / f"grid{rows}_{m}.pt" for m in ("tdirl", "dirl")}
+            for m, path in paths.items():
+                fit(cut, grid_stack.spec, path, ranking=m == "tdirl")
+            boot = compare_reward_models(paths, args.data, ("test",))
+            row = {"models": boot["models"], "margin": boot["differences"]["tdirl - dirl"],
+                   "closed_loop": {m: closed_loop(path, args.episodes) for m, path in paths.items()}}
+            report["grids"][f"{rows}x{rows}"] = row
+            text = "  ".join(f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+                             for m, f in row["models"].items())
+            loop = "  ".join(f"{m}: invasion {c['invasion_rate']:.3f}/m SVCR {c['svcr']:.3f} "
+                             f"success {c['success_rate']:.2f}" for m, c in row["closed_loop"].items())
+            margin = row["margin"]
+            print(f"{rows}x{rows} @ {3 / rows:.2f} m: {text}  margin {100 * margin['value']:+.1f} "
+                  f"({100 * margin['ci'][0]:+.1f} to {100 * margin['ci'][1]:+.1f});  {loop}", flush=True)
+    if 7 in parts:
+        print("## 7. training pairs: test accuracy (95 % interval over cases) on all / case / start pairs of "
+              f"{held_out}")
+        report["pairing"] = {}
+        models = {"dirl": tmp / "pair_dirl.pt"}
+        fit(splits, stack.spec, models["dirl"], ranking=False)
+        for pairing in ("all", "case", "start"):
+            models[f"tdirl-{pairing}"] = tmp / f"pair_tdirl_{pairing}.pt"
+            fit(splits, stack.spec, models[f"tdirl-{pairing}"], pairing=pairing)
+        for pairing in ("all", "case", "start"):
+            boot = compare_reward_models(models, held_out, held_splits, pairing=pairing)
+            report["pairing"][pairing] = boot["models"]
+            print(f"{pairing:5s} pairs: " + "  ".join(
+                f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+                for m, f in boot["models"].items()) + f"  [{boot['models']['dirl']['pairs']} pairs]", flush=True)
+    if 8 in parts:
+        print(f"## 8. per-cell ceiling and level on {held_out}: accuracy (95 % interval over cases)")
+        held = load_samples(DemoDataset.open(held_out), stack, splits=held_splits)
+        ranked = {"train": splits["train"], "val": splits["val"], "test": [s for v in held.values() for s in v]}
+        ceiling = [supervised_ranker(ranked, 0, seed, vectors=path_vectors) for seed in (0, 1)]
+        report["per_cell"] = {"linear_ranker": ceiling}
+        print("linear per-cell reward trained on the ranking alone (train / val / test %): " + ", ".join(
+            f"{c['train']:.1f} / {c['val']:.1f} / {c['test']:.1f}" for c in ceiling), flush=True)
+        models = {m: tmp / f"level_{m}.pt" for m in ("tdirl", "dirl")}
+        for m, path in models.items():
+            fit(splits, stack.spec, path, ranking=m == "tdirl")
+        for best in (False, True):
+            boot = compare_reward_models(models, held_out, held_splits, best_levels=best)
+            key = "best_level" if best else "own_level"
+            report["per_cell"][key] = {k: boot[k] for k in ("models", "differences", "reward_levels") if k in boot}
+            margin = boot["differences"]["tdirl - dirl"]
+            figures = "  ".join(f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+                                + (f" at level {boot['reward_levels'][m]:+.2f}" if best else "")
+                                for m, f in boot["models"].items())
+            low, high = margin["ci"]
+            print(f"{key:10s}: {figures}  margin {100 * margin['value']:+.1f} ({100 * low:+.1f} to {100 * high:+.1f})",
+                  flush=True)
     if args.json:
         atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
     return 0
