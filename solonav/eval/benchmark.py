@@ -431,6 +431,11 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
                         "pairs": ranking.get("pairs"),
                         "svcr": closed_loop[key]["svcr"] if key in closed_loop else None}
     margin = boot["differences"]["SoLo T-DIRL - SoLo DIRL"]
+    leveled = compare_ranked(loaded, best_levels=True)
+    for label in shipped:
+        table[label].update(accuracy_best_level=leveled["models"][label]["accuracy"],
+                            reward_level=leveled["reward_levels"][label])
+    margin_leveled = leveled["differences"]["SoLo T-DIRL - SoLo DIRL"]
     human = dataset_svcr(demos)
     table["Human"] = {"accuracy": None, "pairs": None, "svcr": human["svcr"], "episodes": human["episodes"]}
     md = io.StringIO()
@@ -450,18 +455,25 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
                  f"{_pct(paper.get('accuracy'))} | {_fmt(paper.get('svcr'), 4)} |\n")
     md.write(f"\nT-DIRL - DIRL: {100 * margin['value']:+.1f} points, 95 % interval "
              f"[{100 * margin['ci'][0]:+.1f}, {100 * margin['ci'][1]:+.1f}] (paper: +21.8).\n")
+    md.write("\nWith each reward at the constant level that ranks these pairs best (`solonav eval-irl --best-level`; "
+             "MEDIRL never sees the level and the planner ignores it): "
+             + ", ".join(f"{label} {_pct(table[label]['accuracy_best_level'])} (level "
+                         f"{table[label]['reward_level']:+.2f})" for label in shipped)
+             + f"; T-DIRL - DIRL {100 * margin_leveled['value']:+.1f} points, 95 % interval "
+             f"[{100 * margin_leveled['ci'][0]:+.1f}, {100 * margin_leveled['ci'][1]:+.1f}].\n")
     atomic_write_text(out / "table3.md", md.getvalue())
     buffer = io.StringIO()
     writer = csv.writer(buffer)
     writer.writerow(["method", "accuracy", "accuracy_low", "accuracy_high", "pairs", "svcr", "paper_accuracy",
-                     "paper_svcr"])
+                     "paper_svcr", "accuracy_best_level", "reward_level"])
     for label, figures in table.items():
         paper = PAPER_TABLE_III.get(label, {})
         low, high = figures.get("accuracy_ci") or (None, None)
         writer.writerow([label, figures["accuracy"], low, high, figures["pairs"], figures["svcr"],
-                         paper.get("accuracy"), paper.get("svcr")])
+                         paper.get("accuracy"), paper.get("svcr"), figures.get("accuracy_best_level"),
+                         figures.get("reward_level")])
     atomic_write_text(out / "table3.csv", buffer.getvalue())
-    return {"methods": table, "margin": margin}
+    return {"methods": table, "margin": margin, "margin_best_level": margin_leveled}
 
 
 def _pct(value) -> str:

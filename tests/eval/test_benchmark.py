@@ -101,6 +101,10 @@ def test_table3_ranks_fresh_test_demonstrations(tmp_path):
     text = (tmp_path / "bench" / "table3.md").read_text()
     assert "| SoLo T-DIRL |" in text and "60.6%" in text  # the paper's figure beside ours
     assert "T-DIRL - DIRL:" in text and "95 % interval" in text
+    # Level 0 is among the levels tried: at its best level no reward ranks worse than at its own.
+    for label in ("SoLo T-DIRL", "SoLo DIRL"):
+        assert table[label]["accuracy_best_level"] >= table[label]["accuracy"] - 1e-12
+    assert "--best-level" in text and "level" in text
 
 
 def test_benchmark_on_a_local_ray_instance_matches_processes(tmp_path, ray_local):
