@@ -146,6 +146,10 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     for key, value in out.items():
         if not isinstance(value, dict | list):
             print(f"{key:<28} {value}")
+    print(f"{'demonstrator':<14} {'samples':>8} {'mean SVCR':>10} {'value difference / spread':>26}")
+    for name, figures in out["demonstrators"].items():
+        print(f"{name:<14} {figures['samples']:>8} {figures['mean_svcr']:>10.3f} "
+              f"{figures['value_difference_per_spread']:>26.3f}")
     level = round(100 * boot["level"])
     which = "all pairs" if args.pairing == "all" else f"{args.pairing} pairs"
     if args.best_level:

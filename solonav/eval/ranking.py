@@ -66,7 +66,8 @@ def ranking_metrics(model: RankedModel) -> dict:
 
     The value difference of a demonstration is how far its discounted return falls below the best path of the
     same number of moves from its start under the learned reward; ``value_difference_per_spread`` divides each
-    by its map's reward spread (max - min), so that rewards of different scales compare.
+    by its map's reward spread (max - min), so that rewards of different scales compare. ``demonstrators``: both
+    per demonstrator (lowest mean SVCR first): which demonstrators the reward regards as the least optimal.
     """
     import torch
 
@@ -83,6 +84,12 @@ def ranking_metrics(model: RankedModel) -> dict:
     flat = reward.reshape(len(batch), -1)
     spread = (flat.amax(-1) - flat.amin(-1)).clamp(min=1e-12)
     out.update(value_difference=float(evd.mean()), value_difference_per_spread=float((evd / spread).mean()))
+    names = np.array([s.demonstrator for s in model.samples])
+    per_spread, svcr = (evd / spread).numpy(), batch.svcr.numpy()
+    out["demonstrators"] = {
+        name: {"samples": int((names == name).sum()), "mean_svcr": float(svcr[names == name].mean()),
+               "value_difference_per_spread": float(per_spread[names == name].mean())}
+        for name in sorted(set(names), key=lambda n: (float(svcr[names == n].mean()), n))}
     out.update(model=model.path, split="+".join(model.splits),
                ranking=(model.record.get("train_config") or {}).get("ranking"),
                mean_svcr=float(np.mean(batch.svcr.numpy())), skipped_files=len(model.dataset_problems))

@@ -156,6 +156,12 @@ def test_eval_irl_command(tmp_path, small_dataset):
     result = json.loads(out.stdout)
     assert {"ranking_accuracy", "pairs", "nll_per_move", "samples", "value_difference"} <= set(result)
     assert result["value_difference"] >= 0 and 0 <= result["value_difference_per_spread"]
+    per_demonstrator = result["demonstrators"]
+    assert sum(d["samples"] for d in per_demonstrator.values()) == result["samples"]
+    svcr = [d["mean_svcr"] for d in per_demonstrator.values()]
+    assert svcr == sorted(svcr)
+    weighted = sum(d["samples"] * d["value_difference_per_spread"] for d in per_demonstrator.values())
+    assert weighted / result["samples"] == pytest.approx(result["value_difference_per_spread"])
     low, high = result["ranking_accuracy_ci"]
     assert low <= result["ranking_accuracy"] <= high
     run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "d.pt"), "--steps", "20", "--quiet",
