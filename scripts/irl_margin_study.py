@@ -19,8 +19,8 @@ Four measurements on one dataset (3 x 3 cells of 1 m, the training defaults, see
    each ranked on all / within-case / same-start pairs of ``--held-out`` (default: DEMOS' test split).
 8. per-cell ceiling and level, on ``--held-out``: the best *linear per-cell* reward for the ranking (a ranker of
    the discounted feature sums along the path and of the discount sum, i.e. r = w . phi + c, trained directly on
-   the training pairs, picked on validation), against T-DIRL and DIRL at their own level and each at the constant
-   level that ranks the held-out pairs best (``eval-irl --best-level``).
+   the training pairs, picked on validation) and part 1's rankers of whole samples, against T-DIRL and DIRL at
+   their own level and each at the constant level that ranks the held-out pairs best (``eval-irl --best-level``).
 
 ``--parts 1,8`` runs only those parts.
 """
@@ -249,10 +249,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"## 8. per-cell ceiling and level on {held_out}: accuracy (95 % interval over cases)")
         held = load_samples(DemoDataset.open(held_out), stack, splits=held_splits)
         ranked = {"train": splits["train"], "val": splits["val"], "test": [s for v in held.values() for s in v]}
-        ceiling = [supervised_ranker(ranked, 0, seed, vectors=path_vectors) for seed in (0, 1)]
-        report["per_cell"] = {"linear_ranker": ceiling}
-        print("linear per-cell reward trained on the ranking alone (train / val / test %): " + ", ".join(
-            f"{c['train']:.1f} / {c['val']:.1f} / {c['test']:.1f}" for c in ceiling), flush=True)
+        report["per_cell"] = {}
+        for key, label, hidden, vectors in (
+                ("linear_ranker", "linear per-cell reward trained on the ranking alone", 0, path_vectors),
+                ("sample_linear", "part 1's linear ranker of whole samples", 0, None),
+                ("sample_mlp64", "part 1's MLP ranker of whole samples", 64, None)):
+            ceiling = [supervised_ranker(ranked, hidden, seed, vectors=vectors) for seed in (0, 1)]
+            report["per_cell"][key] = ceiling
+            print(f"{label} (train / val / test %): " + ", ".join(
+                f"{c['train']:.1f} / {c['val']:.1f} / {c['test']:.1f}" for c in ceiling), flush=True)
         models = {m: tmp / f"level_{m}.pt" for m in ("tdirl", "dirl")}
         for m, path in models.items():
             fit(splits, stack.spec, path, ranking=m == "tdirl")

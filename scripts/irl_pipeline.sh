@@ -24,3 +24,5 @@ echo "SoLo DIRL (held-out test pairs):"
 "$bin" eval-irl --model "$out/dirl.pt" --data "$out/demos" --split test --json
 echo "T-DIRL against DIRL (95 % intervals from a paired bootstrap over the test cases):"
 "$bin" eval-irl --model "$out/tdirl.pt" --compare "$out/dirl.pt" --data "$out/demos" --split test
+echo "The same, each reward at the constant level that ranks these pairs best (MEDIRL never sees the level):"
+"$bin" eval-irl --model "$out/tdirl.pt" --compare "$out/dirl.pt" --data "$out/demos" --split test --best-level | tail -3

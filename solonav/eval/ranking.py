@@ -92,7 +92,9 @@ def ranking_metrics(model: RankedModel) -> dict:
         for name in sorted(set(names), key=lambda n: (float(svcr[names == n].mean()), n))}
     out.update(model=model.path, split="+".join(model.splits),
                ranking=(model.record.get("train_config") or {}).get("ranking"),
-               mean_svcr=float(np.mean(batch.svcr.numpy())), skipped_files=len(model.dataset_problems))
+               mean_svcr=float(np.mean(batch.svcr.numpy())),
+               share_with_sudden_changes=float(np.mean(batch.svcr.numpy() > 0)),
+               skipped_files=len(model.dataset_problems))
     return out
 
 

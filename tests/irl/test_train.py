@@ -156,6 +156,7 @@ def test_eval_irl_command(tmp_path, small_dataset):
     result = json.loads(out.stdout)
     assert {"ranking_accuracy", "pairs", "nll_per_move", "samples", "value_difference"} <= set(result)
     assert result["value_difference"] >= 0 and 0 <= result["value_difference_per_spread"]
+    assert 0 < result["share_with_sudden_changes"] < 1
     per_demonstrator = result["demonstrators"]
     assert sum(d["samples"] for d in per_demonstrator.values()) == result["samples"]
     svcr = [d["mean_svcr"] for d in per_demonstrator.values()]
