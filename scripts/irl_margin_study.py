@@ -258,6 +258,11 @@ def main(argv: list[str] | None = None) -> int:
             report["per_cell"][key] = ceiling
             print(f"{label} (train / val / test %): " + ", ".join(
                 f"{c['train']:.1f} / {c['val']:.1f} / {c['test']:.1f}" for c in ceiling), flush=True)
+        lengths = path_vectors(ranked["test"])[:, -1].numpy()
+        shorter, longer = accuracy(-lengths, ranked["test"]), accuracy(lengths, ranked["test"])
+        report["per_cell"]["path_length_alone"] = shorter + (100.0 - shorter - longer) / 2  # ties: a coin toss
+        print(f"the path's length alone, shorter = better, equal lengths a coin toss: "
+              f"{report['per_cell']['path_length_alone']:.1f} %", flush=True)
         models = {m: tmp / f"level_{m}.pt" for m in ("tdirl", "dirl")}
         for m, path in models.items():
             fit(splits, stack.spec, path, ranking=m == "tdirl")
