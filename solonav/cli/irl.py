@@ -36,6 +36,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--checkpoint-every", type=int, default=250)
     p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt after an interruption")
+    p.add_argument("--tensorboard", default=None, metavar="DIR",
+                   help="also log every step's metrics to DIR for TensorBoard (pip install 'solonav[tensorboard]')")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_train)
 
@@ -110,7 +112,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}".encode())
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     result = train(samples["train"], samples["val"], stack.spec, config, args.out, data_digest=digest.hexdigest(),
-                   command=command, resume=args.resume, progress=not args.quiet and sys.stderr.isatty())
+                   command=command, resume=args.resume, progress=not args.quiet and sys.stderr.isatty(),
+                   tensorboard=args.tensorboard)
     print(json.dumps({"model": args.out, "ranking": config.ranking, **result.metrics}, indent=2))
     return 0
 

@@ -94,8 +94,13 @@ def _evaluate(net: RewardNet, mdp: GridMDP, batch: SampleBatch, pairs: np.ndarra
 
 
 def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: TrainConfig, out: str | Path, *,
-          data_digest: str = "", command: str = "", resume: bool = False, progress: bool = True) -> TrainResult:
-    """Train a reward network on ``train_samples``; write the model to ``out`` and its record beside it."""
+          data_digest: str = "", command: str = "", resume: bool = False, progress: bool = True,
+          tensorboard: str | Path | None = None) -> TrainResult:
+    """Train a reward network on ``train_samples``; write the model to ``out`` and its record beside it.
+
+    ``tensorboard``: also log every step's metrics there as TensorBoard scalars (``train/...``, ``val/...``); a
+    resumed run purges the steps after its checkpoint that an interrupted run had logged.
+    """
     out = Path(out)
     if not train_samples:
         raise ConfigError("no training samples (is the dataset empty, or are all segments shorter than 2 cells?)")
@@ -125,6 +130,7 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
         optimizer.load_state_dict(state["optimizer"])
         start_step, log = int(state["step"]), list(state["log"])
     weight = config.ranking_weight if config.ranking else 0.0
+    writer = _tensorboard_writer(tensorboard, start_step) if tensorboard is not None else None
     bar = None
     if progress:
         from tqdm import tqdm
@@ -151,13 +157,21 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
             row.update({f"val_{k}": v for k, v in _evaluate(net, mdp, val_batch, val_pairs,
                                                              config.return_gamma).items()})
         log.append(row)
+        if writer is not None:
+            for key, value in row.items():
+                if key != "step":
+                    writer.add_scalar(f"val/{key[4:]}" if key.startswith("val_") else f"train/{key}", value, step + 1)
         if bar is not None:
             bar.update(1)
             bar.set_postfix(loss=f"{row['loss']:.3f}", rank=f"{row['ranking']:.3f}")
         if (step + 1) % config.checkpoint_every == 0 and step + 1 < config.steps:
+            if writer is not None:
+                writer.flush()
             _save_checkpoint(ckpt_path, net, optimizer, step + 1, log, config, data_digest)
     if bar is not None:
         bar.close()
+    if writer is not None:
+        writer.close()
     metrics = {"train_seconds_this_run": time.perf_counter() - t0, "steps": config.steps,
                "train_samples": len(train_samples), "train_pairs": int(len(pairs))}
     if val_batch is not None:
@@ -168,6 +182,16 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
     if ckpt_path.exists():
         ckpt_path.unlink()
     return TrainResult(net, metrics, log)
+
+
+def _tensorboard_writer(folder: str | Path, start_step: int):
+    """A TensorBoard SummaryWriter on ``folder``; after a resume at ``start_step`` it purges later steps."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise ConfigError("tensorboard logging needs the tensorboard package: pip install 'solonav[tensorboard]'"
+                          ) from None
+    return SummaryWriter(str(folder), purge_step=start_step + 1 if start_step else None)
 
 
 def _save_checkpoint(path: Path, net, optimizer, step: int, log: list, config: TrainConfig, digest: str) -> None:

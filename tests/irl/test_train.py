@@ -62,6 +62,50 @@ def test_interrupted_run_resumes_to_identical_weights(tmp_path, monkeypatch):
     assert not (tmp_path / "part.pt.ckpt").exists()
 
 
+def _tensorboard_scalars(folder) -> dict[str, list[tuple[int, float]]]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(folder))
+    events.Reload()
+    return {tag: [(e.step, e.value) for e in events.Scalars(tag)] for tag in events.Tags()["scalars"]}
+
+
+def test_tensorboard_log_of_a_killed_and_resumed_run_equals_the_metrics_log(tmp_path, monkeypatch):
+    samples, val = toy_samples(40, 0), toy_samples(20, 1)
+    config = TrainConfig(steps=60, checkpoint_every=25, eval_every=30, hidden=(8, 8))
+    full = train(samples, val, SPEC, config, tmp_path / "full.pt", progress=False, tensorboard=tmp_path / "tb_full")
+    original, calls = train_module._save_checkpoint, []
+
+    def crash_at_second_checkpoint(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:  # steps 26-50 are logged, but the checkpoint stays at step 25
+            raise KeyboardInterrupt("killed")
+        original(*args, **kwargs)
+
+    monkeypatch.setattr(train_module, "_save_checkpoint", crash_at_second_checkpoint)
+    with pytest.raises(KeyboardInterrupt):
+        train(samples, val, SPEC, config, tmp_path / "part.pt", progress=False, tensorboard=tmp_path / "tb")
+    monkeypatch.undo()
+    resumed = train(samples, val, SPEC, config, tmp_path / "part.pt", progress=False, resume=True,
+                    tensorboard=tmp_path / "tb")
+    assert resumed.log == full.log
+    for folder in ("tb_full", "tb"):
+        scalars = _tensorboard_scalars(tmp_path / folder)
+        assert [step for step, _ in scalars["train/loss"]] == list(range(1, 61))  # the orphaned 26-50 purged
+        np.testing.assert_allclose([v for _, v in scalars["train/loss"]], [r["loss"] for r in full.log], rtol=1e-6)
+        val_rows = [r for r in full.log if "val_ranking_accuracy" in r]
+        assert [s for s, _ in scalars["val/ranking_accuracy"]] == [r["step"] for r in val_rows]
+        np.testing.assert_allclose([v for _, v in scalars["val/ranking_accuracy"]],
+                                   [r["val_ranking_accuracy"] for r in val_rows], rtol=1e-6)
+
+
+def test_tensorboard_without_the_package_is_refused_with_the_install_hint(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", None)  # import now raises ImportError
+    with pytest.raises(ConfigError, match=r"pip install 'solonav\[tensorboard\]'"):
+        train(toy_samples(10, 0), [], SPEC, TrainConfig(steps=2), tmp_path / "m.pt", progress=False,
+              tensorboard=tmp_path / "tb")
+
+
 def test_resume_refuses_a_checkpoint_of_another_configuration(tmp_path, monkeypatch):
     samples = toy_samples(30, 0)
     original = train_module._save_checkpoint
@@ -151,7 +195,8 @@ def test_train_killed_and_resumed_from_the_command_line(tmp_path, small_dataset)
 
 def test_eval_irl_command(tmp_path, small_dataset):
     run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "m.pt"), "--steps", "20", "--quiet",
-            check=True)
+            "--tensorboard", str(tmp_path / "tb"), check=True)
+    assert [s for s, _ in _tensorboard_scalars(tmp_path / "tb")["train/loss"]] == list(range(1, 21))
     out = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset), "--json", check=True)
     result = json.loads(out.stdout)
     assert {"ranking_accuracy", "pairs", "nll_per_move", "samples", "value_difference"} <= set(result)
