@@ -202,8 +202,6 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
 
 
 CLUSTERS = ("case", "episode")
-
-
 LEVEL_GRID = np.arange(-40, 41) / 10  # constant levels tried, in units of the reward's per-cell spread (std)
 
 
@@ -235,8 +233,6 @@ def best_level(returns: np.ndarray, discounts: np.ndarray, svcr: np.ndarray, gro
         if right / total > best[0]:
             best = (right / total, float(c))
     return best[1], best[0]
-
-
 
 
 def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",),
