@@ -8,9 +8,4 @@ cd "$(dirname "$0")/.."
 out=${1:-out/irltest}
 cases=${2:-200}
 scenario=${3:-circle_crossing}
-bin=${SOLONAV:-.venv/bin/solonav}
-for demonstrator in careful normal timid hurried reckless sf_polite sf_pushy noisy; do
-  "$bin" demos collect --demonstrator "$demonstrator" --scenario "$scenario" --split test \
-    --episodes "$cases" --out "$out/demos" --quiet --workers 2
-done
-"$bin" demos info "$out/demos"
+bash scripts/collect_demos.sh "$out" "$cases" "$scenario" test

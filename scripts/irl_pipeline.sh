@@ -10,12 +10,7 @@ out=${1:-out/irl}
 episodes=${2:-60}
 scenario=${3:-circle_crossing}
 bin=${SOLONAV:-.venv/bin/solonav}
-mkdir -p "$out"
-for demonstrator in careful normal timid hurried reckless sf_polite sf_pushy noisy; do
-  "$bin" demos collect --demonstrator "$demonstrator" --scenario "$scenario" --split train \
-    --episodes "$episodes" --out "$out/demos" --quiet --workers 2
-done
-"$bin" demos info "$out/demos"
+bash scripts/collect_demos.sh "$out" "$episodes" "$scenario" train
 "$bin" train --data "$out/demos" --out "$out/tdirl.pt" --quiet
 "$bin" train --data "$out/demos" --out "$out/dirl.pt" --no-ranking --quiet
 echo "SoLo T-DIRL (held-out test pairs):"
