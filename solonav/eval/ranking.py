@@ -202,7 +202,7 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
 
 
 CLUSTERS = ("case", "episode")
-LEVEL_GRID = np.arange(-40, 41) / 10  # constant levels tried, in units of the reward's per-cell spread (std)
+LEVEL_GRID = np.arange(-80, 81) / 10  # constant levels tried, in units of the reward's per-cell standard deviation
 
 
 def best_level(returns: np.ndarray, discounts: np.ndarray, svcr: np.ndarray, groups: Sequence[str] | None = None,
