@@ -115,8 +115,8 @@ def supervised_ranker(splits: dict, hidden: int, seed: int, steps: int = 3000, v
 
 def fit(splits: dict, spec, out: Path, **config) -> tuple[object, dict]:
     result = train(splits["train"], splits["val"], spec, TrainConfig(**config), out, progress=False)
-    return result.net, {"val": 100.0 * result.metrics["val_ranking_accuracy"],
-                        "test": accuracy(returns(result.net, splits["test"]), splits["test"])}
+    test = accuracy(returns(result.net, splits["test"]), splits["test"]) if splits.get("test") else float("nan")
+    return result.net, {"val": 100.0 * result.metrics["val_ranking_accuracy"], "test": test}
 
 
 def closed_loop(model: Path, episodes: int) -> dict:

@@ -33,6 +33,8 @@ class SampleBatch:
 
     @staticmethod
     def from_samples(samples: list) -> SampleBatch:
+        if not samples:
+            raise ConfigError("no demonstration samples to batch (an empty split?)")
         longest = max(len(s.path) for s in samples)
         paths = np.full((len(samples), longest), -1, dtype=np.int64)
         for i, s in enumerate(samples):

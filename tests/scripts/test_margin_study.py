@@ -1,0 +1,36 @@
+"""scripts/irl_margin_study.py, the source of docs/irl.md's margin figures, on a tiny dataset (part 8)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from solonav.demos.recording import DemoDataset
+from tests.demos.test_samples_recording import straight_record
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "irl_margin_study.py"
+
+
+def test_part_8_ranks_a_held_out_dataset_and_levels_every_reward(tmp_path):
+    data = DemoDataset.open(tmp_path / "demos", create=True)
+    held_out = DemoDataset.open(tmp_path / "held_out", create=True)
+    for k in range(16):  # cases of two demonstrations each, a calm one and a jolting one
+        record = straight_record(jolt_at=(3 + k % 5) if k % 2 else None, episode_id=f"e{k:02d}")
+        record.meta.update(scenario="straight", split="train", index=k // 2)
+        if k < 12:
+            data.add(record, "train" if k < 8 else "val")
+        else:
+            held_out.add(record, "test")
+    out = tmp_path / "study.json"
+    subprocess.run([sys.executable, str(SCRIPT), "--data", str(tmp_path / "demos"), "--held-out",
+                    str(tmp_path / "held_out"), "--parts", "8", "--json", str(out)], check=True, capture_output=True)
+    report = json.loads(out.read_text())["per_cell"]
+    for key in ("linear_ranker", "sample_linear", "sample_mlp64"):
+        assert all(0 <= run["test"] <= 100 for run in report[key])
+    assert 0 <= report["path_length_alone"] <= 100
+    own, best = report["own_level"]["models"], report["best_level"]["models"]
+    assert set(report["best_level"]["reward_levels"]) == {"tdirl", "dirl"}
+    for name in ("tdirl", "dirl"):  # level 0 is among those tried
+        assert best[name]["accuracy"] >= own[name]["accuracy"] - 1e-12
