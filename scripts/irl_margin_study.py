@@ -1,8 +1,9 @@
 """How wide can T-DIRL's ranking margin over DIRL be on our demonstrations?  (docs/irl.md, "The margin")
 
-    .venv/bin/python scripts/irl_margin_study.py --data out/irl60/demos [--episodes 100] [--json out/margin.json]
+    .venv/bin/python scripts/irl_margin_study.py --data out/irl60/demos [--held-out DEMOS] [--parts 1,8]
+        [--episodes 100] [--json out/margin.json]
 
-Four measurements on one dataset (3 x 3 cells of 1 m, the training defaults, seed 0 unless said):
+Eight measurements on one dataset (3 x 3 cells of 1 m, the training defaults, seed 0 unless said):
 
 1. ceiling: rankers trained *directly* on the SVCR pairs from everything a sample holds (its 54 feature values,
    its cell visits, its length, the features summed along its path), linear and a 2-layer MLP, picked on
@@ -140,8 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data", required=True, help="demonstration dataset (scripts/irl_pipeline.sh)")
     parser.add_argument("--episodes", type=int, default=100, help="validation cases for the closed-loop runs")
     parser.add_argument("--held-out", default=None,
-                        help="part 7: a dataset never trained on, ranked whole (e.g. demonstrations on CrowdNav test "
-                             "cases); default: DEMOS' test split")
+                        help="parts 7 and 8: a dataset never trained on, ranked whole (e.g. demonstrations on "
+                             "CrowdNav test cases); default: DEMOS' test split")
     parser.add_argument("--json", default=None, help="also write every figure to this JSON file")
     parser.add_argument("--parts", default="1,2,3,4,5,6,7,8", help="which parts to run, e.g. 1,8")
     args = parser.parse_args(argv)

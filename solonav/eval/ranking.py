@@ -82,18 +82,17 @@ def ranking_metrics(model: RankedModel) -> dict:
         reward = model.net(batch.features).double()
     evd = value_differences(reward, batch, model.return_gamma)
     flat = reward.reshape(len(batch), -1)
-    spread = (flat.amax(-1) - flat.amin(-1)).clamp(min=1e-12)
-    out.update(value_difference=float(evd.mean()), value_difference_per_spread=float((evd / spread).mean()))
+    per_spread = (evd / (flat.amax(-1) - flat.amin(-1)).clamp(min=1e-12)).numpy()
+    svcr = batch.svcr.numpy()
+    out.update(value_difference=float(evd.mean()), value_difference_per_spread=float(per_spread.mean()))
     names = np.array([s.demonstrator for s in model.samples])
-    per_spread, svcr = (evd / spread).numpy(), batch.svcr.numpy()
     out["demonstrators"] = {
         name: {"samples": int((names == name).sum()), "mean_svcr": float(svcr[names == name].mean()),
                "value_difference_per_spread": float(per_spread[names == name].mean())}
         for name in sorted(set(names), key=lambda n: (float(svcr[names == n].mean()), n))}
     out.update(model=model.path, split="+".join(model.splits),
                ranking=(model.record.get("train_config") or {}).get("ranking"),
-               mean_svcr=float(np.mean(batch.svcr.numpy())),
-               share_with_sudden_changes=float(np.mean(batch.svcr.numpy() > 0)),
+               mean_svcr=float(svcr.mean()), share_with_sudden_changes=float(np.mean(svcr > 0)),
                skipped_files=len(model.dataset_problems))
     return out
 
