@@ -59,6 +59,9 @@ def register(sub) -> None:
     p.add_argument("--best-level", action="store_true",
                    help="rank with the constant added to each model's reward that ranks these pairs best (an oracle "
                         "for the level MEDIRL never sees, given to every model alike): what the reward's shape ranks")
+    p.add_argument("--label", choices=("svcr", "robot-caused"), default="svcr",
+                   help="what ranks the pairs: the SVCR (the paper's), or the sudden changes the robot caused per "
+                        "metre (the SVCR minus that of the same scene replayed without the robot)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_irl)
 
@@ -127,8 +130,9 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         if other in names:
             raise ConfigError(f"--compare: {other!r} is given twice (or is --model itself)")
         names.append(other)
-    models = {name: load_for_ranking(name, args.data, splits) for name in names}
-    out = ranking_metrics(models[args.model])
+    label = args.label.replace("-", "_")
+    models = {name: load_for_ranking(name, args.data, splits, label=label) for name in names}
+    out = {"label": label, **ranking_metrics(models[args.model])}
     boot = compare_ranked(models, cluster=args.cluster, pairing=args.pairing, resamples=args.bootstrap,
                           seed=args.seed, best_levels=args.best_level)
     mine = boot["models"][args.model]
@@ -149,7 +153,8 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     for key, value in out.items():
         if not isinstance(value, dict | list):
             print(f"{key:<28} {value}")
-    print(f"{'demonstrator':<14} {'samples':>8} {'mean SVCR':>10} {'value difference / spread':>26}")
+    rate = "mean SVCR" if label == "svcr" else "caused/m"
+    print(f"{'demonstrator':<14} {'samples':>8} {rate:>10} {'value difference / spread':>26}")
     for name, figures in out["demonstrators"].items():
         print(f"{name:<14} {figures['samples']:>8} {figures['mean_svcr']:>10.3f} "
               f"{figures['value_difference_per_spread']:>26.3f}")

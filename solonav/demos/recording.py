@@ -18,6 +18,8 @@ naming it, and the rest of the dataset still loads (the refusals are reported in
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import hashlib
 import io
 import json
@@ -28,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from solonav.utils.io import atomic_write_bytes, atomic_write_text
-from solonav.utils.validation import ConfigError
+from solonav.utils.validation import ConfigError, config_from_dict
 
 FORMAT = "solonav-demo"
 VERSION = 1
@@ -219,8 +221,6 @@ def record_episode(world, policy, scene, *, episode_id: str, demonstrator: dict,
 
     With ``known_map`` the policy is told the scene's static obstacles at reset (an operator who sees the room).
     """
-    import dataclasses
-
     from solonav import __version__
 
     observation = world.reset(scene)
@@ -240,6 +240,53 @@ def record_episode(world, policy, scene, *, episode_id: str, demonstrator: dict,
                          traj.human_goal, world.human_radius.copy(), traj.commands,
                          np.array([e.value for e in traj.events], dtype="U16"), np.array(scans), angles,
                          float(world.config.lidar.range_max))
+
+
+def replay_without_robot(record: EpisodeRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The people of a recorded episode's case replayed without the robot: positions, velocities and goals
+    ``(T, N, 2)`` over the record's ``T`` frames (read-only arrays).
+
+    The counterfactual for how much of the people's motion the robot caused: the same scene, world and crowd
+    model, with the robot invisible to the people and parked far outside the scene (so it neither ends the
+    episode nor appears in a scan the people could react to). A record made with an invisible robot is
+    reproduced exactly. Needs the case and the world in the record's meta (``scenario``, ``split``, ``index``,
+    ``world``), as :func:`~solonav.demos.collect.collect` writes them. The replay does not depend on the
+    demonstrator, so the demonstrations of one case share one (cached) run.
+    """
+    meta = record.meta
+    missing = [k for k in ("scenario", "split", "index", "world") if k not in meta]
+    if missing:
+        raise ConfigError(f"episode {record.episode_id!r} cannot be replayed: its meta lacks {', '.join(missing)}")
+    case = [str(meta["scenario"]), str(meta["split"]), int(meta["index"]), meta.get("scenario_options") or {},
+            meta["world"]]
+    replay = _robot_free_run(json.dumps(case, sort_keys=True))
+    frames = len(record.times)
+    if len(replay[0]) < frames:
+        raise ConfigError(f"the robot-free replay of {record.episode_id!r} has {len(replay[0])} frames, the "
+                          f"record {frames}: was it recorded with another time limit than its meta says?")
+    return tuple(a[:frames] for a in replay)  # type: ignore[return-value]
+
+
+@functools.lru_cache(maxsize=64)
+def _robot_free_run(case_json: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The people of one case, without the robot, until the world's time limit."""
+    from solonav.sim.scenarios import make_scene
+    from solonav.sim.world import World, WorldConfig
+
+    scenario, split, index, options, world_meta = json.loads(case_json)
+    scene = make_scene(scenario, split, index, **options)
+    far = np.array([scene.bounds[1], scene.bounds[3]], dtype=float) + 1000.0
+    scene = dataclasses.replace(scene, robot_start=far, robot_goal=far + np.array([10.0, 0.0]))
+    config = config_from_dict(WorldConfig, world_meta, prefix="world.")
+    world = World(dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=False)))
+    world.reset(scene)
+    while not world.done:
+        world.step((0.0, 0.0))
+    traj = world.trajectory()
+    out = (traj.human_pos, traj.human_vel, traj.human_goal)
+    for array in out:
+        array.flags.writeable = False
+    return out
 
 
 def _jsonable(value):

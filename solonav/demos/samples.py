@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solonav.demos.recording import EpisodeRecord
+from solonav.demos.recording import EpisodeRecord, replay_without_robot
 from solonav.features import FeatureInput, FeatureStack, GridPose, LocalGrid
 from solonav.features.grid import grid_segments
 from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_changes, svcr
@@ -82,11 +82,21 @@ def episode_case(record: EpisodeRecord) -> str:
     return f"{meta.get('scenario', '?')}-{meta.get('split', '?')}-{int(meta['index']):05d}{extra}"
 
 
+LABELS = ("svcr", "robot_caused")
+
+
 def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
                     frame: str = "goal", diagonals: bool = False, tracker_range: float | None = None,
-                    min_cells: int = 2) -> list[DemoSample]:
-    """Cut one episode into grid segments: features at entry, cell path until exit, and the segment's SVCR."""
+                    min_cells: int = 2, label: str = "svcr") -> list[DemoSample]:
+    """Cut one episode into grid segments: features at entry, cell path until exit, and the segment's SVCR.
+
+    ``label="robot_caused"`` puts in the ``svcr`` field the sudden changes the robot caused per metre instead:
+    the segment's count minus the count in the same grid region and frames when the case is replayed without
+    the robot (:func:`~solonav.demos.recording.replay_without_robot`); it can be negative (the robot's presence
+    spared a change), and ``sudden`` keeps the recorded count.
+    """
     check_in("frame", frame, ("goal", "heading"))
+    check_in("label", label, LABELS)
     grid = stack.grid
     svcr_config = svcr_config or SVCRConfig()
     world = record.meta.get("world", {})
@@ -98,7 +108,13 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
     samples: list[DemoSample] = []
     segments = grid_segments(grid, record.robot_pos, record.robot_goal, record.robot_heading, frame)
     counts = segment_sudden_counts(grid, segments, record.human_pos, sudden)
-    for segment, count in zip(segments, counts, strict=True):
+    caused = counts
+    if label == "robot_caused":
+        free_pos, free_vel, free_goal = replay_without_robot(record)
+        free = sudden_changes(free_vel[1:], dt, svcr_config, free_pos[1:], free_goal[1:])
+        free = np.concatenate([np.zeros((1, free.shape[1]), bool), free])
+        caused = counts - segment_sudden_counts(grid, segments, free_pos, free)
+    for segment, count, rated in zip(segments, counts, caused, strict=True):
         t0, t_exit, pose = segment.start, segment.end, segment.pose
         pos = record.robot_pos[t0]
         near = np.linalg.norm(record.human_pos[t0] - pos, axis=1) <= tracker_range
@@ -109,17 +125,20 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
         length = float(np.linalg.norm(np.diff(record.robot_pos[t0:t_exit + 1], axis=0), axis=1).sum())
         if len(path) >= min_cells:
             samples.append(DemoSample(stack.compute(inputs), np.array(path, dtype=np.int64),
-                                      svcr(count, length, svcr_config), int(count), length, record.episode_id,
+                                      svcr(rated, length, svcr_config), int(count), length, record.episode_id,
                                       str(record.meta.get("demonstrator", {}).get("name", "?")), t0, t_exit,
                                       episode_case(record)))
     return samples
 
 
 def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
-                 splits=("train", "val", "test"), frame: str = "goal") -> dict[str, list[DemoSample]]:
-    """Cut every episode of a DemoDataset into samples, per split (refused files are in ``dataset.problems``)."""
+                 splits=("train", "val", "test"), frame: str = "goal",
+                 label: str = "svcr") -> dict[str, list[DemoSample]]:
+    """Cut every episode of a DemoDataset into samples, per split (refused files are in ``dataset.problems``);
+    ``label`` as :func:`segment_episode`."""
+    check_in("label", label, LABELS)
     out: dict[str, list[DemoSample]] = {}
     for split in splits:
-        out[split] = [s for record in dataset.episodes(split) for s in segment_episode(record, stack, svcr_config,
-                                                                                       frame=frame)]
+        out[split] = [s for record in dataset.episodes(split)
+                      for s in segment_episode(record, stack, svcr_config, frame=frame, label=label)]
     return out

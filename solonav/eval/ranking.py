@@ -35,9 +35,11 @@ class RankedModel:
         return (self.record.get("train_config") or {}).get("return_gamma", 0.95)
 
 
-def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",)) -> RankedModel:
+def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",),
+                     label: str = "svcr") -> RankedModel:
     """Load a reward model (refused if its grid or features differ from this code's) and the samples of a
-    dataset's ``splits`` cut on its grid."""
+    dataset's ``splits`` cut on its grid, ranked by ``label`` (:func:`~solonav.demos.samples.segment_episode`:
+    the SVCR, or the sudden changes the robot caused per metre)."""
     from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
     from solonav.features import FeatureStack, LocalGrid
@@ -52,7 +54,7 @@ def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[
     stack = FeatureStack(LocalGrid(spec["rows"], spec["cols"], spec["resolution"]))
     stack.spec.check_compatible(FeatureSpec.from_dict(spec), what=f"model {model_path}")
     dataset = DemoDataset.open(data)
-    per_split = load_samples(dataset, stack, splits=tuple(splits))
+    per_split = load_samples(dataset, stack, splits=tuple(splits), label=label)
     samples = [s for split in splits for s in per_split[split]]
     if not samples:
         raise ConfigError(f"no {'/'.join(splits)} samples in {data}")

@@ -60,6 +60,10 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any] | None, *, prefix: st
         hint = hints.get(key)
         if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
             value = config_from_dict(hint, value, prefix=f"{prefix}{key}.")
+        elif hint is float and value in ("inf", "-inf"):
+            value = float(value)  # JSON has no infinity: a config written as JSON spells it as a string
+        elif typing.get_origin(hint) is tuple and isinstance(value, list):
+            value = tuple(value)
         kwargs[key] = value
     return cls(**kwargs)
 

@@ -9,7 +9,12 @@ import pytest
 
 from solonav.cli.main import main as solonav_main
 from solonav.demos.collect import collect, dataset_info, episode_stats, summarize
-from solonav.demos.recording import DemoDataset, assign_split
+from solonav.demos.recording import DemoDataset, assign_split, replay_without_robot
+from solonav.demos.samples import segment_episode
+from solonav.features import FeatureStack, LocalGrid
+from solonav.features.grid import grid_segments
+from solonav.irl.svcr import SVCRConfig, sudden_changes
+from solonav.planning.local_planner import DEFAULT_MODELS
 from solonav.sim.scenarios import case_seed
 from solonav.utils.validation import ConfigError
 
@@ -142,3 +147,77 @@ def test_cli_collect_list_info(tmp_path, capsys):
                  "--param", "shyness=3"]) == 2
     assert "shyness" in capsys.readouterr().err
     assert _cli(["demos", "info", str(tmp_path / "nothing")]) == 2
+
+
+@pytest.mark.parametrize("scenario", ["circle_crossing", "hall"])
+def test_replay_without_robot_reproduces_an_invisible_robots_episode(tmp_path, scenario):
+    collect("reckless", scenario, 2, tmp_path / "hidden", split="val", visible=False, progress=False)
+    collect("reckless", scenario, 2, tmp_path / "seen", split="val", visible=True, progress=False)
+    for record in DemoDataset.open(tmp_path / "hidden").episodes():
+        pos, vel, goal = replay_without_robot(record)
+        np.testing.assert_array_equal(pos, record.human_pos)
+        np.testing.assert_array_equal(vel, record.human_vel)
+        np.testing.assert_array_equal(goal, record.human_goal)
+    for record in DemoDataset.open(tmp_path / "seen").episodes():  # people who see the robot move otherwise
+        pos, _, _ = replay_without_robot(record)
+        assert pos.shape == record.human_pos.shape
+        assert np.abs(pos - record.human_pos).max() > 0.1
+
+
+def test_replay_without_robot_needs_the_case(tmp_path):
+    collect("careful", "circle_crossing", 1, tmp_path / "ds", split="val", progress=False)
+    record = DemoDataset.open(tmp_path / "ds").episodes()[0]
+    del record.meta["index"]
+    with pytest.raises(ConfigError, match="careful-circle_crossing-val-00000.*lacks index"):
+        replay_without_robot(record)
+
+
+def _inside_counts(grid, segment, human_pos, sudden) -> int:
+    """Sudden changes inside one segment's grid, one frame and person at a time."""
+    count = 0
+    for t in range(segment.start + 1, segment.end + 1):
+        for n in range(human_pos.shape[1]):
+            cell = grid.world_to_cell(human_pos[t, n][None, None], segment.pose)[0, 0]
+            count += int(sudden[t, n] and grid.inside(cell[None])[0])
+    return count
+
+
+def test_robot_caused_label(tmp_path):
+    stack = FeatureStack(LocalGrid(3, 3, 1.0))
+    collect("reckless", "circle_crossing", 6, tmp_path / "hidden", split="val", visible=False, progress=False)
+    hidden = [s for r in DemoDataset.open(tmp_path / "hidden").episodes()
+              for s in segment_episode(r, stack, label="robot_caused")]
+    assert any(s.sudden > 0 for s in hidden)  # the people change velocity among themselves ...
+    assert all(s.svcr == 0.0 for s in hidden)  # ... but an unseen robot causes none of it
+    collect("reckless", "circle_crossing", 6, tmp_path / "seen", split="val", progress=False)
+    differ = 0
+    for record in DemoDataset.open(tmp_path / "seen").episodes():
+        caused = segment_episode(record, stack, label="robot_caused")
+        plain = segment_episode(record, stack)
+        pos, vel, goal = replay_without_robot(record)
+        sudden = sudden_changes(vel[1:], 0.25, SVCRConfig(), pos[1:], goal[1:])
+        sudden = np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])
+        segments = {g.start: g for g in grid_segments(stack.grid, record.robot_pos, record.robot_goal)}
+        for c, p in zip(caused, plain, strict=True):
+            assert (c.sudden, c.length, c.t_start) == (p.sudden, p.length, p.t_start)
+            free = _inside_counts(stack.grid, segments[c.t_start], pos, sudden)
+            assert c.svcr == pytest.approx((c.sudden - free) / max(c.length, 0.1))
+            differ += c.svcr != p.svcr
+    assert differ > 0
+    with pytest.raises(ConfigError, match="label"):
+        segment_episode(record, stack, label="caused")
+
+
+def test_eval_irl_ranks_by_the_robot_caused_label(tmp_path, capsys):
+    for name in ("careful", "reckless"):
+        collect(name, "circle_crossing", 4, tmp_path / "ds", split="val", progress=False)
+    model = str(DEFAULT_MODELS["solo"])
+    assert solonav_main(["eval-irl", "--model", model, "--data", str(tmp_path / "ds"), "--split", "all",
+                         "--label", "robot-caused", "--bootstrap", "50", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    stack = FeatureStack(LocalGrid(3, 3, 1.0))
+    labels = [s.svcr for r in DemoDataset.open(tmp_path / "ds").episodes()
+              for s in segment_episode(r, stack, label="robot_caused")]
+    assert result["label"] == "robot_caused" and result["samples"] == len(labels)
+    assert result["mean_svcr"] == pytest.approx(np.mean(labels))
+    assert 0 <= result["ranking_accuracy"] <= 1

@@ -241,3 +241,7 @@ def test_eval_irl_command(tmp_path, small_dataset):
     assert wrong.returncode == 2 and "cluster='case'" in wrong.stderr
     bad = run_cli("eval-irl", "--model", str(tmp_path / "nope.pt"), "--data", str(small_dataset))
     assert bad.returncode == 2 and "does not exist" in bad.stderr
+    # The robot-caused label replays each episode's case without the robot: synthetic episodes have no case.
+    unplayable = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset),
+                         "--label", "robot-caused")
+    assert unplayable.returncode == 2 and "cannot be replayed" in unplayable.stderr

@@ -38,3 +38,18 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
             raise RuntimeError("crash mid-write")
     assert target.read_text() == "hello"
     assert [p.name for p in target.parent.iterdir()] == ["out.txt"]
+
+
+def test_a_world_config_survives_its_json_record():
+    import json
+    import math
+
+    from solonav.demos.recording import _jsonable
+    from solonav.sim.world import WorldConfig
+    from solonav.utils.validation import config_from_dict
+
+    config = WorldConfig()
+    assert any(isinstance(v, float) and math.isinf(v)
+               for v in dataclasses.asdict(config.robot).values())  # the case that needs the string form
+    data = json.loads(json.dumps(_jsonable(dataclasses.asdict(config))))
+    assert config_from_dict(WorldConfig, data) == config
