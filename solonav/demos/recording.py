@@ -259,7 +259,10 @@ def replay_without_robot(record: EpisodeRecord) -> tuple[np.ndarray, np.ndarray,
         raise ConfigError(f"episode {record.episode_id!r} cannot be replayed: its meta lacks {', '.join(missing)}")
     case = [str(meta["scenario"]), str(meta["split"]), int(meta["index"]), meta.get("scenario_options") or {},
             meta["world"]]
-    replay = _robot_free_run(json.dumps(case, sort_keys=True))
+    try:
+        replay = _robot_free_run(json.dumps(case, sort_keys=True))
+    except ConfigError as error:
+        raise ConfigError(f"episode {record.episode_id!r} cannot be replayed: {error}") from None
     frames = len(record.times)
     if len(replay[0]) < frames:
         raise ConfigError(f"the robot-free replay of {record.episode_id!r} has {len(replay[0])} frames, the "

@@ -237,9 +237,11 @@ def best_level(returns: np.ndarray, discounts: np.ndarray, svcr: np.ndarray, gro
 
 
 def compare_reward_models(models: dict[str, str | Path], data: str | Path, splits: Sequence[str] = ("test",),
-                          **options) -> dict:
-    """:func:`compare_ranked` for reward model files ({name: path}) on one dataset's ``splits``."""
-    return compare_ranked({name: load_for_ranking(path, data, splits) for name, path in models.items()}, **options)
+                          label: str = "svcr", **options) -> dict:
+    """:func:`compare_ranked` for reward model files ({name: path}) on one dataset's ``splits``, ranked by
+    ``label`` (:func:`load_for_ranking`)."""
+    return compare_ranked({name: load_for_ranking(path, data, splits, label) for name, path in models.items()},
+                          **options)
 
 
 def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pairing: str = "all",
