@@ -3,7 +3,7 @@
     .venv/bin/python scripts/irl_margin_study.py --data out/irl60/demos [--held-out DEMOS] [--parts 1,8]
         [--episodes 100] [--json out/margin.json]
 
-Eight measurements on one dataset (3 x 3 cells of 1 m, the training defaults, seed 0 unless said):
+Nine measurements on one dataset (3 x 3 cells of 1 m, the training defaults, seed 0 unless said):
 
 1. ceiling: rankers trained *directly* on the SVCR pairs from everything a sample holds (its 54 feature values,
    its cell visits, its length, the features summed along its path), linear and a 2-layer MLP, picked on
@@ -23,12 +23,19 @@ Eight measurements on one dataset (3 x 3 cells of 1 m, the training defaults, se
    the training pairs, picked on validation) and part 1's rankers of whole samples, against T-DIRL and DIRL at
    their own level and each at the constant level that ranks the held-out pairs best (``eval-irl --best-level``).
 
+9. the robot's own share, on ``--held-out``: every sample relabelled with the sudden changes the *robot* caused
+   per metre (its count minus the count in the same grid region and frames of the case replayed without the robot,
+   ``eval-irl --label robot-caused``): how the demonstrators rate by it, how well the SVCR itself ranks it, how
+   T-DIRL and DIRL (trained on the SVCR) rank it, the rankers of part 8 and a T-DIRL trained on it; and T-DIRL
+   against DIRL with every sample ranked by its demonstrator's mean robot-caused rate (the operator's quality).
+
 ``--parts 1,8`` runs only those parts.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -40,11 +47,11 @@ import torch.nn.functional as F
 
 from solonav.demos.recording import DemoDataset
 from solonav.demos.samples import load_samples
-from solonav.eval.ranking import compare_reward_models
+from solonav.eval.ranking import bootstrap_ranking, compare_reward_models
 from solonav.features import FeatureStack, LocalGrid
 from solonav.irl.medirl import SampleBatch, discounted_returns, distinct_pairs, pair_accuracy
 from solonav.irl.svcr import SVCRConfig
-from solonav.irl.train import TrainConfig, train
+from solonav.irl.train import TrainConfig, load_reward_model, train
 from solonav.utils.io import atomic_write_text
 
 GOOD = ("careful", "timid", "sf_polite")
@@ -136,15 +143,81 @@ def closed_loop(model: Path, episodes: int) -> dict:
     return {k: summary[k] for k in ("success_rate", "timeout_rate", "nav_time", "invasion_rate", "svcr")}
 
 
+def robot_caused_part(data: str, held_out: str, held_splits: tuple, stack, tmp: Path) -> dict:
+    """Part 9: the robot-caused label (sudden changes minus those of the robot-free replay, per metre)."""
+    splits = load_samples(DemoDataset.open(data), stack)
+    caused = load_samples(DemoDataset.open(data), stack, label="robot_caused")
+    held = [s for v in load_samples(DemoDataset.open(held_out), stack, splits=held_splits).values() for s in v]
+    held_caused = [s for v in load_samples(DemoDataset.open(held_out), stack, splits=held_splits,
+                                           label="robot_caused").values() for s in v]
+    out: dict = {"demonstrators": {}}
+    names = np.array([s.demonstrator for s in held])
+    plain, label = np.array([s.svcr for s in held]), np.array([s.svcr for s in held_caused])
+    print(f"{'demonstrator':<12} {'samples':>7} {'SVCR':>7} {'robot-caused/m':>15} {'share caused != 0':>18}")
+    for name in sorted(set(names), key=lambda n: float(label[names == n].mean())):
+        mine = names == name
+        row = {"samples": int(mine.sum()), "svcr": float(plain[mine].mean()), "robot_caused": float(label[mine].mean()),
+               "share_nonzero": float(np.mean(label[mine] != 0))}
+        out["demonstrators"][name] = row
+        print(f"{name:<12} {row['samples']:>7} {row['svcr']:>7.3f} {row['robot_caused']:>15.3f} "
+              f"{100 * row['share_nonzero']:>17.1f}%")
+    out["svcr_ranks_robot_caused"] = accuracy(-plain, held_caused)
+    print(f"the recorded SVCR as a ranker of the robot-caused label: {out['svcr_ranks_robot_caused']:.1f} %")
+    models = {m: tmp / f"svcr_{m}.pt" for m in ("tdirl", "dirl")}
+    for m, path in models.items():
+        if not path.exists():
+            fit(splits, stack.spec, path, ranking=m == "tdirl")
+    boot = compare_reward_models(models, held_out, held_splits, label="robot_caused")
+    out["trained_on_svcr"] = {k: boot[k] for k in ("models", "differences")}
+    print("T-DIRL and DIRL trained on the SVCR, ranking the robot-caused label: " + "  ".join(
+        f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+        for m, f in boot["models"].items()), flush=True)
+    ranked = {"train": caused["train"], "val": caused["val"], "test": held_caused}
+    for key, text, hidden, vectors in (("linear_ranker", "linear per-cell reward", 0, path_vectors),
+                                       ("sample_linear", "linear ranker of whole samples", 0, None),
+                                       ("sample_mlp64", "MLP ranker of whole samples", 64, None)):
+        out[key] = [supervised_ranker(ranked, hidden, seed, vectors=vectors) for seed in (0, 1)]
+        print(f"{text} trained on the robot-caused label (train / val / test %): " + ", ".join(
+            f"{c['train']:.1f} / {c['val']:.1f} / {c['test']:.1f}" for c in out[key]), flush=True)
+    net, fitted = fit({**caused, "test": held_caused}, stack.spec, tmp / "caused_tdirl.pt")
+    out["tdirl_trained_on_robot_caused"] = fitted
+    print(f"T-DIRL trained on the robot-caused label (val / test %): {fitted['val']:.1f} / {fitted['test']:.1f}",
+          flush=True)
+    # The operator's quality instead of the segment's count: every sample ranked by its demonstrator's mean
+    # robot-caused rate over the training split (T-REX's setting: demonstrations ranked by who made them).
+    quality = {}
+    for sample in caused["train"]:
+        quality.setdefault(sample.demonstrator, []).append(sample.svcr)
+    quality = {name: float(np.mean(v)) for name, v in quality.items()}
+    by_operator = {k: [dataclasses.replace(s, svcr=quality[s.demonstrator]) for s in v
+                       if s.demonstrator in quality] for k, v in {**caused, "test": held_caused}.items()}
+    test = by_operator["test"]
+    out["operator_quality"] = {"quality": quality}
+    trained_on = {"svcr": {m: load_reward_model(path)[0] for m, path in models.items()},
+                  "operator": {m: fit(by_operator, stack.spec, tmp / f"operator_{m}.pt", ranking=m == "tdirl")[0]
+                               for m in ("tdirl", "dirl")}}
+    for key, nets in trained_on.items():
+        boot = bootstrap_ranking({m: returns(n, test) for m, n in nets.items()},
+                                 {m: np.array([s.svcr for s in test]) for m in nets},
+                                 {m: [s.case for s in test] for m in nets})
+        out["operator_quality"][f"trained_on_{key}"] = {k: boot[k] for k in ("models", "differences")}
+        margin = boot["differences"]["tdirl - dirl"]
+        print(f"ranked by the demonstrator's mean robot-caused rate, trained on the {key} ranking: " + "  ".join(
+            f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+            for m, f in boot["models"].items()) + f"  margin {100 * margin['value']:+.1f} "
+            f"({100 * margin['ci'][0]:+.1f} to {100 * margin['ci'][1]:+.1f})", flush=True)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True, help="demonstration dataset (scripts/irl_pipeline.sh)")
     parser.add_argument("--episodes", type=int, default=100, help="validation cases for the closed-loop runs")
     parser.add_argument("--held-out", default=None,
-                        help="parts 7 and 8: a dataset never trained on, ranked whole (e.g. demonstrations on "
+                        help="parts 7, 8 and 9: a dataset never trained on, ranked whole (e.g. demonstrations on "
                              "CrowdNav test cases); default: DEMOS' test split")
     parser.add_argument("--json", default=None, help="also write every figure to this JSON file")
-    parser.add_argument("--parts", default="1,2,3,4,5,6,7,8", help="which parts to run, e.g. 1,8")
+    parser.add_argument("--parts", default="1,2,3,4,5,6,7,8,9", help="which parts to run, e.g. 1,8")
     args = parser.parse_args(argv)
     parts = {int(p) for p in args.parts.split(",")}
     torch.set_num_threads(1)  # as `solonav train`: the same figures as the shipped models' runs
@@ -264,7 +337,7 @@ def main(argv: list[str] | None = None) -> int:
         report["per_cell"]["path_length_alone"] = shorter + (100.0 - shorter - longer) / 2  # ties: a coin toss
         print(f"the path's length alone, shorter = better, equal lengths a coin toss: "
               f"{report['per_cell']['path_length_alone']:.1f} %", flush=True)
-        models = {m: tmp / f"level_{m}.pt" for m in ("tdirl", "dirl")}
+        models = {m: tmp / f"svcr_{m}.pt" for m in ("tdirl", "dirl")}
         for m, path in models.items():
             fit(splits, stack.spec, path, ranking=m == "tdirl")
         for best in (False, True):
@@ -278,6 +351,9 @@ def main(argv: list[str] | None = None) -> int:
             low, high = margin["ci"]
             print(f"{key:10s}: {figures}  margin {100 * margin['value']:+.1f} ({100 * low:+.1f} to {100 * high:+.1f})",
                   flush=True)
+    if 9 in parts:
+        print(f"## 9. the robot's own share, on {held_out}: samples ranked by the sudden changes the robot caused")
+        report["robot_caused"] = robot_caused_part(args.data, held_out, held_splits, stack, tmp)
     if args.json:
         atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
     return 0

@@ -139,6 +139,10 @@ def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = 
     check_in("label", label, LABELS)
     out: dict[str, list[DemoSample]] = {}
     for split in splits:
-        out[split] = [s for record in dataset.episodes(split)
-                      for s in segment_episode(record, stack, svcr_config, frame=frame, label=label)]
+        records = dataset.episodes(split)
+        order = range(len(records))
+        if label == "robot_caused":  # one case after another, so its demonstrations share one cached replay
+            order = sorted(order, key=lambda k: episode_case(records[k]))
+        cut = {k: segment_episode(records[k], stack, svcr_config, frame=frame, label=label) for k in order}
+        out[split] = [s for k in range(len(records)) for s in cut[k]]
     return out

@@ -34,3 +34,26 @@ def test_part_8_ranks_a_held_out_dataset_and_levels_every_reward(tmp_path):
     assert set(report["best_level"]["reward_levels"]) == {"tdirl", "dirl"}
     for name in ("tdirl", "dirl"):  # level 0 is among those tried
         assert best[name]["accuracy"] >= own[name]["accuracy"] - 1e-12
+
+
+def test_part_9_relabels_by_what_the_robot_caused(tmp_path):
+    from solonav.demos.collect import collect
+
+    for name in ("careful", "reckless"):
+        collect(name, "circle_crossing", 8, tmp_path / "recorded", split="val", progress=False)
+    data = DemoDataset.open(tmp_path / "demos", create=True)
+    held_out = DemoDataset.open(tmp_path / "held_out", create=True)
+    for record in DemoDataset.open(tmp_path / "recorded").episodes():
+        index = record.meta["index"]  # every case keeps its two demonstrations together
+        (held_out if index >= 6 else data).add(record, "test" if index >= 6 else "train" if index < 4 else "val")
+    out = tmp_path / "study.json"
+    subprocess.run([sys.executable, str(SCRIPT), "--data", str(tmp_path / "demos"), "--held-out",
+                    str(tmp_path / "held_out"), "--parts", "9", "--json", str(out)], check=True, capture_output=True)
+    report = json.loads(out.read_text())["robot_caused"]
+    assert set(report["demonstrators"]) == {"careful", "reckless"}
+    assert sum(d["samples"] for d in report["demonstrators"].values()) > 0
+    assert 0 <= report["svcr_ranks_robot_caused"] <= 100
+    quality = report["operator_quality"]
+    assert set(quality["quality"]) == {"careful", "reckless"}
+    for key in ("trained_on_svcr", "trained_on_operator"):
+        assert all(0 <= m["accuracy"] <= 1 for m in quality[key]["models"].values())
