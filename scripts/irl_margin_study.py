@@ -35,7 +35,6 @@ Nine measurements on one dataset (3 x 3 cells of 1 m, the training defaults, see
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import tempfile
@@ -47,11 +46,11 @@ import torch.nn.functional as F
 
 from solonav.demos.recording import DemoDataset
 from solonav.demos.samples import load_samples
-from solonav.eval.ranking import bootstrap_ranking, compare_reward_models
+from solonav.eval.ranking import compare_reward_models
 from solonav.features import FeatureStack, LocalGrid
 from solonav.irl.medirl import SampleBatch, discounted_returns, distinct_pairs, pair_accuracy
 from solonav.irl.svcr import SVCRConfig
-from solonav.irl.train import TrainConfig, load_reward_model, train
+from solonav.irl.train import TrainConfig, train
 from solonav.utils.io import atomic_write_text
 
 GOOD = ("careful", "timid", "sf_polite")
@@ -143,7 +142,15 @@ def closed_loop(model: Path, episodes: int) -> dict:
     return {k: summary[k] for k in ("success_rate", "timeout_rate", "nav_time", "invasion_rate", "svcr")}
 
 
-def robot_caused_part(data: str, held_out: str, held_splits: tuple, stack, tmp: Path) -> dict:
+def report_margin(what: str, boot: dict) -> None:
+    margin = boot["differences"]["tdirl - dirl"]
+    print(f"  {what}: " + "  ".join(f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
+                                   for m, f in boot["models"].items())
+          + f"  margin {100 * margin['value']:+.1f} ({100 * margin['ci'][0]:+.1f} to {100 * margin['ci'][1]:+.1f})",
+          flush=True)
+
+
+def robot_caused_part(data: str, held_out: str, held_splits: tuple, stack, tmp: Path, episodes: int) -> dict:
     """Part 9: the robot-caused label (sudden changes minus those of the robot-free replay, per metre)."""
     splits = load_samples(DemoDataset.open(data), stack)
     caused = load_samples(DemoDataset.open(data), stack, label="robot_caused")
@@ -169,9 +176,7 @@ def robot_caused_part(data: str, held_out: str, held_splits: tuple, stack, tmp: 
             fit(splits, stack.spec, path, ranking=m == "tdirl")
     boot = compare_reward_models(models, held_out, held_splits, label="robot_caused")
     out["trained_on_svcr"] = {k: boot[k] for k in ("models", "differences")}
-    print("T-DIRL and DIRL trained on the SVCR, ranking the robot-caused label: " + "  ".join(
-        f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
-        for m, f in boot["models"].items()), flush=True)
+    report_margin("T-DIRL and DIRL trained on the SVCR, ranking the robot-caused label", boot)
     ranked = {"train": caused["train"], "val": caused["val"], "test": held_caused}
     for key, text, hidden, vectors in (("linear_ranker", "linear per-cell reward", 0, path_vectors),
                                        ("sample_linear", "linear ranker of whole samples", 0, None),
@@ -184,28 +189,26 @@ def robot_caused_part(data: str, held_out: str, held_splits: tuple, stack, tmp: 
     print(f"T-DIRL trained on the robot-caused label (val / test %): {fitted['val']:.1f} / {fitted['test']:.1f}",
           flush=True)
     # The operator's quality instead of the segment's count: every sample ranked by its demonstrator's mean
-    # robot-caused rate over the training split (T-REX's setting: demonstrations ranked by who made them).
-    quality = {}
-    for sample in caused["train"]:
-        quality.setdefault(sample.demonstrator, []).append(sample.svcr)
-    quality = {name: float(np.mean(v)) for name, v in quality.items()}
-    by_operator = {k: [dataclasses.replace(s, svcr=quality[s.demonstrator]) for s in v
-                       if s.demonstrator in quality] for k, v in {**caused, "test": held_caused}.items()}
-    test = by_operator["test"]
-    out["operator_quality"] = {"quality": quality}
-    trained_on = {"svcr": {m: load_reward_model(path)[0] for m, path in models.items()},
-                  "operator": {m: fit(by_operator, stack.spec, tmp / f"operator_{m}.pt", ranking=m == "tdirl")[0]
-                               for m in ("tdirl", "dirl")}}
-    for key, nets in trained_on.items():
-        boot = bootstrap_ranking({m: returns(n, test) for m, n in nets.items()},
-                                 {m: np.array([s.svcr for s in test]) for m in nets},
-                                 {m: [s.case for s in test] for m in nets})
-        out["operator_quality"][f"trained_on_{key}"] = {k: boot[k] for k in ("models", "differences")}
-        margin = boot["differences"]["tdirl - dirl"]
-        print(f"ranked by the demonstrator's mean robot-caused rate, trained on the {key} ranking: " + "  ".join(
-            f"{m} {100 * f['accuracy']:.1f} ({100 * f['ci'][0]:.1f}-{100 * f['ci'][1]:.1f})"
-            for m, f in boot["models"].items()) + f"  margin {100 * margin['value']:+.1f} "
-            f"({100 * margin['ci'][0]:+.1f} to {100 * margin['ci'][1]:+.1f})", flush=True)
+    # robot-caused rate (T-REX's setting: demonstrations ranked by who made them), on two grids.
+    out["operator_quality"] = {}
+    print("ranked by the operator's quality (each demonstrator's mean robot-caused rate, eval-irl --label operator):")
+    boot = compare_reward_models(models, held_out, held_splits, label="operator")
+    out["operator_quality"]["trained_on_svcr_3x3"] = {k: boot[k] for k in ("models", "differences")}
+    report_margin("T-DIRL and DIRL trained on the SVCR (3 x 3)", boot)
+    for rows in (3, 6):
+        grid_stack = FeatureStack(LocalGrid(rows, rows, 3.0 / rows))
+        by_operator = load_samples(DemoDataset.open(data), grid_stack, splits=("train", "val"), label="operator")
+        paths = {m: tmp / f"operator_{rows}_{m}.pt" for m in ("tdirl", "dirl")}
+        for m, path in paths.items():
+            fit(by_operator, grid_stack.spec, path, ranking=m == "tdirl")
+        boot = compare_reward_models(paths, held_out, held_splits, label="operator")
+        key = f"trained_on_operator_{rows}x{rows}"
+        out["operator_quality"][key] = {k: boot[k] for k in ("models", "differences")}
+        report_margin(f"T-DIRL and DIRL trained on it ({rows} x {rows} @ {3 / rows:.2g} m)", boot)
+        if episodes:
+            out["operator_quality"][key]["closed_loop"] = {m: closed_loop(path, episodes) for m, path in paths.items()}
+            for m, figures in out["operator_quality"][key]["closed_loop"].items():
+                print(f"    {m} in closed loop: " + ", ".join(f"{k} {v:.3f}" for k, v in figures.items()), flush=True)
     return out
 
 
@@ -353,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
                   flush=True)
     if 9 in parts:
         print(f"## 9. the robot's own share, on {held_out}: samples ranked by the sudden changes the robot caused")
-        report["robot_caused"] = robot_caused_part(args.data, held_out, held_splits, stack, tmp)
+        report["robot_caused"] = robot_caused_part(args.data, held_out, held_splits, stack, tmp, args.episodes)
     if args.json:
         atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
     return 0

@@ -38,6 +38,7 @@ def register(sub) -> None:
     p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt after an interruption")
     p.add_argument("--tensorboard", default=None, metavar="DIR",
                    help="also log every step's metrics to DIR for TensorBoard (pip install 'solonav[tensorboard]')")
+    _label_argument(p, "ranks the training pairs")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_train)
 
@@ -59,9 +60,7 @@ def register(sub) -> None:
     p.add_argument("--best-level", action="store_true",
                    help="rank with the constant added to each model's reward that ranks these pairs best (an oracle "
                         "for the level MEDIRL never sees, given to every model alike): what the reward's shape ranks")
-    p.add_argument("--label", choices=("svcr", "robot-caused"), default="svcr",
-                   help="what ranks the pairs: the SVCR (the paper's), or the sudden changes the robot caused per "
-                        "metre (the SVCR minus that of the same scene replayed without the robot)")
+    _label_argument(p, "ranks the pairs")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_irl)
 
@@ -79,6 +78,13 @@ def register(sub) -> None:
                    help="run the trials with Ray Tune: 'local' or a cluster address (the [distributed] extra)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
+
+
+def _label_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--label", choices=("svcr", "robot-caused", "operator"), default="svcr",
+                        help=f"what {what}: the segment's SVCR (the paper's); the sudden changes the robot caused "
+                             "per metre (the SVCR minus that of the same scene replayed without the robot); or the "
+                             "operator's quality (each demonstrator's mean robot-caused rate over the split)")
 
 
 def _stack(rows: int, cols: int, resolution: float):
@@ -105,14 +111,16 @@ def cmd_train(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)
     dataset = DemoDataset.open(args.data)
     stack = _stack(args.rows, args.cols or args.rows, args.resolution)
-    samples = load_samples(dataset, stack, splits=("train", "val"))
+    samples = load_samples(dataset, stack, splits=("train", "val"), label=args.label.replace("-", "_"))
     for problem in dataset.problems:
         print(f"warning: skipped {problem}", file=sys.stderr)
     config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
                          ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
                          context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
                          checkpoint_every=args.checkpoint_every)
-    digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}".encode())
+    labelled = "" if args.label == "svcr" else f"|label={args.label}"  # another label: other training pairs
+    digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}{labelled}"
+                            .encode())
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     result = train(samples["train"], samples["val"], stack.spec, config, args.out, data_digest=digest.hexdigest(),
                    command=command, resume=args.resume, progress=not args.quiet and sys.stderr.isatty(),
@@ -153,7 +161,7 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     for key, value in out.items():
         if not isinstance(value, dict | list):
             print(f"{key:<28} {value}")
-    rate = "mean SVCR" if label == "svcr" else "caused/m"
+    rate = {"svcr": "mean SVCR", "robot_caused": "caused/m", "operator": "quality"}[label]
     print(f"{'demonstrator':<14} {'samples':>8} {rate:>10} {'value difference / spread':>26}")
     for name, figures in out["demonstrators"].items():
         print(f"{name:<14} {figures['samples']:>8} {figures['mean_svcr']:>10.3f} "

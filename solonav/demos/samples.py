@@ -7,6 +7,7 @@ it left, so consecutive grids do not overlap in time.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -82,7 +83,8 @@ def episode_case(record: EpisodeRecord) -> str:
     return f"{meta.get('scenario', '?')}-{meta.get('split', '?')}-{int(meta['index']):05d}{extra}"
 
 
-LABELS = ("svcr", "robot_caused")
+LABELS = ("svcr", "robot_caused")  # per segment
+LABEL_CHOICES = (*LABELS, "operator")  # per demonstrator, from a split's segments
 
 
 def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
@@ -134,15 +136,31 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
 def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
                  splits=("train", "val", "test"), frame: str = "goal",
                  label: str = "svcr") -> dict[str, list[DemoSample]]:
-    """Cut every episode of a DemoDataset into samples, per split (refused files are in ``dataset.problems``);
-    ``label`` as :func:`segment_episode`."""
-    check_in("label", label, LABELS)
+    """Cut every episode of a DemoDataset into samples, per split (refused files are in ``dataset.problems``).
+
+    ``label``: what ranks the samples (their ``svcr`` field): "svcr" (the paper's), "robot_caused" (as
+    :func:`segment_episode`), or "operator": every sample gets its demonstrator's mean robot-caused rate over the
+    split's samples (the operator's quality, T-REX's setting of demonstrations ranked by who made them).
+    """
+    check_in("label", label, LABEL_CHOICES)
+    cut_label = "robot_caused" if label == "operator" else label
     out: dict[str, list[DemoSample]] = {}
     for split in splits:
         records = dataset.episodes(split)
         order = range(len(records))
-        if label == "robot_caused":  # one case after another, so its demonstrations share one cached replay
+        if cut_label == "robot_caused":  # one case after another, so its demonstrations share one cached replay
             order = sorted(order, key=lambda k: episode_case(records[k]))
-        cut = {k: segment_episode(records[k], stack, svcr_config, frame=frame, label=label) for k in order}
+        cut = {k: segment_episode(records[k], stack, svcr_config, frame=frame, label=cut_label) for k in order}
         out[split] = [s for k in range(len(records)) for s in cut[k]]
+        if label == "operator":
+            out[split] = operator_labels(out[split])
     return out
+
+
+def operator_labels(samples: list[DemoSample]) -> list[DemoSample]:
+    """The samples, each labelled with its demonstrator's mean label over ``samples``."""
+    totals: dict[str, list[float]] = {}
+    for sample in samples:
+        totals.setdefault(sample.demonstrator, []).append(sample.svcr)
+    quality = {name: float(np.mean(values)) for name, values in totals.items()}
+    return [dataclasses.replace(sample, svcr=quality[sample.demonstrator]) for sample in samples]

@@ -38,13 +38,15 @@ class RankedModel:
 def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",),
                      label: str = "svcr") -> RankedModel:
     """Load a reward model (refused if its grid or features differ from this code's) and the samples of a
-    dataset's ``splits`` cut on its grid, ranked by ``label`` (:func:`~solonav.demos.samples.segment_episode`:
-    the SVCR, or the sudden changes the robot caused per metre)."""
+    dataset's ``splits`` cut on its grid, ranked by ``label`` (:func:`~solonav.demos.samples.load_samples`: the
+    SVCR, the sudden changes the robot caused per metre, or the operator's quality over all the ``splits``)."""
     from solonav.demos.recording import DemoDataset
-    from solonav.demos.samples import load_samples
+    from solonav.demos.samples import LABEL_CHOICES, load_samples, operator_labels
     from solonav.features import FeatureStack, LocalGrid
     from solonav.features.stack import FeatureSpec
     from solonav.irl.train import load_reward_model
+
+    check_in("label", label, LABEL_CHOICES)
 
     for split in splits:
         if split not in SPLITS:
@@ -54,8 +56,11 @@ def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[
     stack = FeatureStack(LocalGrid(spec["rows"], spec["cols"], spec["resolution"]))
     stack.spec.check_compatible(FeatureSpec.from_dict(spec), what=f"model {model_path}")
     dataset = DemoDataset.open(data)
-    per_split = load_samples(dataset, stack, splits=tuple(splits), label=label)
+    per_split = load_samples(dataset, stack, splits=tuple(splits), label="robot_caused" if label == "operator"
+                             else label)
     samples = [s for split in splits for s in per_split[split]]
+    if label == "operator":  # the demonstrators' quality over all the samples ranked, not split by split
+        samples = operator_labels(samples)
     if not samples:
         raise ConfigError(f"no {'/'.join(splits)} samples in {data}")
     return RankedModel(str(model_path), net, record, stack.grid, samples, list(dataset.problems), tuple(splits),

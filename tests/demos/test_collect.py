@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -10,13 +13,14 @@ import pytest
 from solonav.cli.main import main as solonav_main
 from solonav.demos.collect import collect, dataset_info, episode_stats, summarize
 from solonav.demos.recording import DemoDataset, assign_split, replay_without_robot
-from solonav.demos.samples import segment_episode
+from solonav.demos.samples import operator_labels, segment_episode
 from solonav.features import FeatureStack, LocalGrid
 from solonav.features.grid import grid_segments
 from solonav.irl.svcr import SVCRConfig, sudden_changes
 from solonav.planning.local_planner import DEFAULT_MODELS
 from solonav.sim.scenarios import case_seed
 from solonav.utils.validation import ConfigError
+from tests.demos.test_samples_recording import straight_record
 
 
 def _files(root) -> dict[str, bytes]:
@@ -221,3 +225,36 @@ def test_eval_irl_ranks_by_the_robot_caused_label(tmp_path, capsys):
     assert result["label"] == "robot_caused" and result["samples"] == len(labels)
     assert result["mean_svcr"] == pytest.approx(np.mean(labels))
     assert 0 <= result["ranking_accuracy"] <= 1
+    # Ranked by the operator: every sample carries its demonstrator's mean robot-caused rate.
+    assert solonav_main(["eval-irl", "--model", model, "--data", str(tmp_path / "ds"), "--split", "all",
+                         "--label", "operator", "--bootstrap", "50", "--json"]) == 0
+    by_operator = json.loads(capsys.readouterr().out)
+    names = [s.demonstrator for r in DemoDataset.open(tmp_path / "ds").episodes()
+             for s in segment_episode(r, stack, label="robot_caused")]
+    for name, figures in by_operator["demonstrators"].items():
+        mine = [label for label, who in zip(labels, names, strict=True) if who == name]
+        assert figures["samples"] == len(mine) and figures["mean_svcr"] == pytest.approx(np.mean(mine))
+    counts = [figures["samples"] for figures in by_operator["demonstrators"].values()]
+    assert by_operator["pairs"] == counts[0] * counts[1]  # two samples of one demonstrator tie: no pair
+
+
+def test_train_with_another_label_records_it(tmp_path):
+    for name in ("careful", "reckless"):
+        collect(name, "circle_crossing", 6, tmp_path / "ds", split="val", progress=False, split_seed=3)
+    digests = {}
+    for label in ("svcr", "operator"):
+        out = tmp_path / f"{label}.pt"
+        subprocess.run([sys.executable, "-m", "solonav.cli.main", "train", "--data", str(tmp_path / "ds"), "--out",
+                        str(out), "--steps", "5", "--quiet", "--label", label], check=True, capture_output=True)
+        record = json.loads(out.with_suffix(".json").read_text())
+        digests[label] = record["data_digest"]
+        assert f"--label {label}" in record["command"]
+    assert digests["svcr"] != digests["operator"]  # a checkpoint of one is never resumed as the other
+
+
+def test_operator_labels_by_hand():
+    samples = [segment_episode(straight_record(jolt_at=j), FeatureStack(LocalGrid(3, 3, 1.0)))[0]
+               for j in (4, None, 4)]
+    samples = [dataclasses.replace(s, demonstrator=who, svcr=v)
+               for s, who, v in zip(samples, ("a", "b", "a"), (0.1, 0.5, 0.3), strict=True)]
+    assert [s.svcr for s in operator_labels(samples)] == pytest.approx([0.2, 0.5, 0.2])

@@ -48,12 +48,14 @@ def test_part_9_relabels_by_what_the_robot_caused(tmp_path):
         (held_out if index >= 6 else data).add(record, "test" if index >= 6 else "train" if index < 4 else "val")
     out = tmp_path / "study.json"
     subprocess.run([sys.executable, str(SCRIPT), "--data", str(tmp_path / "demos"), "--held-out",
-                    str(tmp_path / "held_out"), "--parts", "9", "--json", str(out)], check=True, capture_output=True)
+                    str(tmp_path / "held_out"), "--parts", "9", "--episodes", "1", "--json", str(out)], check=True,
+                   capture_output=True)
     report = json.loads(out.read_text())["robot_caused"]
     assert set(report["demonstrators"]) == {"careful", "reckless"}
     assert sum(d["samples"] for d in report["demonstrators"].values()) > 0
     assert 0 <= report["svcr_ranks_robot_caused"] <= 100
     quality = report["operator_quality"]
-    assert set(quality["quality"]) == {"careful", "reckless"}
-    for key in ("trained_on_svcr", "trained_on_operator"):
+    for key in ("trained_on_svcr_3x3", "trained_on_operator_3x3", "trained_on_operator_6x6"):
         assert all(0 <= m["accuracy"] <= 1 for m in quality[key]["models"].values())
+        assert "tdirl - dirl" in quality[key]["differences"]
+    assert set(quality["trained_on_operator_6x6"]["closed_loop"]) == {"tdirl", "dirl"}
