@@ -47,7 +47,6 @@ def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[
     from solonav.irl.train import load_reward_model
 
     check_in("label", label, LABEL_CHOICES)
-
     for split in splits:
         if split not in SPLITS:
             raise ConfigError(f"split must be one of {list(SPLITS)}, got {split!r}")
