@@ -104,6 +104,8 @@ def _table(summary: dict[str, dict]) -> str:
     columns = [("episodes", "episodes"), ("success_rate", "success"), ("collisions", "collisions"),
                ("timeout_rate", "timeout"), ("mean_time", "time_s"), ("mean_min_separation", "min_sep_m"),
                ("sudden_per_step", "sudden/step"), ("nearby_dv", "nearby_dv")]
+    if any("robot_caused_per_m" in row for row in summary.values()):
+        columns.append(("robot_caused_per_m", "caused/m"))
     width = max([len("demonstrator")] + [len(n) for n in summary])
     lines = [f"{'demonstrator':<{width}}  " + "  ".join(f"{title:>11}" for _, title in columns)]
     for name, row in summary.items():
@@ -114,7 +116,7 @@ def _table(summary: dict[str, dict]) -> str:
 def cmd_info(args: argparse.Namespace) -> int:
     from solonav.demos.collect import dataset_info
 
-    info = dataset_info(args.dir)
+    info = dataset_info(args.dir, robot_caused=args.robot_caused)
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
@@ -202,6 +204,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("dir", help="dataset folder")
     p.add_argument("--json", action="store_true")
     p.add_argument("--strict", action="store_true", help="exit with status 1 if any file is refused")
+    p.add_argument("--robot-caused", action="store_true",
+                   help="also the sudden changes each demonstrator's robot caused per metre (each case replayed "
+                        "without the robot)")
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("teleop", help="drive the robot with the arrow keys and record the episode")

@@ -30,7 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from solonav.demos.demonstrators import make_demonstrator
-from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode
+from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
+from solonav.demos.samples import episode_case
+from solonav.irl.svcr import SVCRConfig, sudden_changes
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
 from solonav.sim.world import World, WorldConfig
 from solonav.utils.validation import ConfigError, check_in
@@ -199,13 +201,30 @@ def episode_stats(record: EpisodeRecord, *, sudden_change: float = SUDDEN_CHANGE
             "sudden_per_step": sudden, "nearby_dv": nearby_dv}
 
 
-def summarize(records: list[EpisodeRecord]) -> dict[str, dict]:
+def robot_caused_changes(record: EpisodeRecord, config: SVCRConfig | None = None) -> int:
+    """The sudden velocity changes (SVCR's definition, every person, the whole scene) that the robot caused: those
+    of the recording minus those of its case replayed without the robot (:func:`replay_without_robot`)."""
+    dt = float(record.times[1] - record.times[0]) if len(record.times) > 1 else 0.25
+    pos, vel, goal = replay_without_robot(record)
+    seen = sudden_changes(record.human_vel[1:], dt, config, record.human_pos[1:], record.human_goal[1:])
+    unseen = sudden_changes(vel[1:], dt, config, pos[1:], goal[1:])
+    return int(seen.sum()) - int(unseen.sum())
+
+
+def summarize(records: list[EpisodeRecord], *, robot_caused: bool = False) -> dict[str, dict]:
     """Per demonstrator: episodes, success/collision/timeout rates, mean time of successes, mean closest
-    approach, collisions, and the mean disturbance measures of :func:`episode_stats`."""
+    approach, collisions, and the mean disturbance measures of :func:`episode_stats`; with ``robot_caused``
+    also ``robot_caused_per_m``, the sudden changes the robot caused (:func:`robot_caused_changes`) per metre of
+    its path, over all its episodes (one robot-free replay per case)."""
     groups: dict[str, list[dict]] = {}
-    for record in records:
+    order = sorted(range(len(records)), key=lambda k: episode_case(records[k]))  # a case's replay is shared
+    for k in order:
+        record = records[k]
+        stats = episode_stats(record)
+        if robot_caused:
+            stats["robot_caused"] = robot_caused_changes(record)
         name = str(record.meta.get("demonstrator", {}).get("name"))
-        groups.setdefault(name, []).append(episode_stats(record))
+        groups.setdefault(name, []).append(stats)
     out = {}
     for name in sorted(groups):
         stats = groups[name]
@@ -224,12 +243,15 @@ def summarize(records: list[EpisodeRecord]) -> dict[str, dict]:
             "sudden_per_step": float(np.mean([s["sudden_per_step"] for s in stats])),
             "nearby_dv": float(np.mean([s["nearby_dv"] for s in stats])),
         }
+        if robot_caused:
+            metres = sum(s["path_length"] for s in stats)
+            out[name]["robot_caused_per_m"] = sum(s["robot_caused"] for s in stats) / max(metres, 1e-9)
     return out
 
 
-def dataset_info(root: str | Path, *, stats: bool = True) -> dict:
+def dataset_info(root: str | Path, *, stats: bool = True, robot_caused: bool = False) -> dict:
     """What a dataset folder holds: episodes per split, demonstrator and outcome, refused files, and (``stats``)
-    :func:`summarize` of its loadable episodes."""
+    :func:`summarize` of its loadable episodes (``robot_caused``: with what the robot caused)."""
     dataset = DemoDataset.open(root)
     entries = dataset.entries
     info = {
@@ -243,9 +265,9 @@ def dataset_info(root: str | Path, *, stats: bool = True) -> dict:
     records = dataset.episodes()  # checks every file, so that the refusals are reported
     info["problems"] = list(dataset.problems)
     if stats:
-        info["summary"] = summarize(records)
+        info["summary"] = summarize(records, robot_caused=robot_caused)
     return info
 
 
 __all__ = ["collect", "dataset_info", "default_world_config", "episode_id", "episode_stats",
-           "run_case", "summarize"]
+           "robot_caused_changes", "run_case", "summarize"]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from solonav.cli.main import main as solonav_main
-from solonav.demos.collect import collect, dataset_info, episode_stats, summarize
+from solonav.demos.collect import collect, dataset_info, episode_stats, robot_caused_changes, summarize
 from solonav.demos.recording import DemoDataset, assign_split, replay_without_robot
 from solonav.demos.samples import operator_labels, segment_episode
 from solonav.features import FeatureStack, LocalGrid
@@ -258,3 +258,19 @@ def test_operator_labels_by_hand():
     samples = [dataclasses.replace(s, demonstrator=who, svcr=v)
                for s, who, v in zip(samples, ("a", "b", "a"), (0.1, 0.5, 0.3), strict=True)]
     assert [s.svcr for s in operator_labels(samples)] == pytest.approx([0.2, 0.5, 0.2])
+
+
+def test_info_reports_what_the_robot_caused(tmp_path, capsys):
+    collect("reckless", "circle_crossing", 3, tmp_path / "hidden", split="val", visible=False, progress=False)
+    hidden = dataset_info(tmp_path / "hidden", robot_caused=True)["summary"]["reckless"]
+    assert hidden["robot_caused_per_m"] == 0.0 and hidden["sudden_per_step"] > 0  # changes, none of them its own
+    collect("reckless", "circle_crossing", 6, tmp_path / "seen", split="val", progress=False)
+    records = DemoDataset.open(tmp_path / "seen").episodes()
+    caused = sum(robot_caused_changes(r) for r in records)
+    metres = sum(episode_stats(r)["path_length"] for r in records)
+    assert caused != 0
+    seen = dataset_info(tmp_path / "seen", robot_caused=True)["summary"]["reckless"]
+    assert seen["robot_caused_per_m"] == pytest.approx(caused / metres)
+    assert "robot_caused_per_m" not in dataset_info(tmp_path / "seen")["summary"]["reckless"]
+    assert solonav_main(["demos", "info", str(tmp_path / "seen"), "--robot-caused"]) == 0
+    assert "caused/m" in capsys.readouterr().out
