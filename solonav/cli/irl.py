@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import shlex
 import sys
@@ -106,7 +105,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
-    from solonav.irl.train import TrainConfig, train
+    from solonav.irl.train import TrainConfig, data_digest, train
 
     torch.set_num_threads(1)
     dataset = DemoDataset.open(args.data)
@@ -118,11 +117,9 @@ def cmd_train(args: argparse.Namespace) -> int:
                          ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
                          context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
                          checkpoint_every=args.checkpoint_every)
-    labelled = "" if args.label == "svcr" else f"|label={args.label}"  # another label: other training pairs
-    digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}{labelled}"
-                            .encode())
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
-    result = train(samples["train"], samples["val"], stack.spec, config, args.out, data_digest=digest.hexdigest(),
+    result = train(samples["train"], samples["val"], stack.spec, config, args.out,
+                   data_digest=data_digest(dataset.digest(), stack.spec, args.label),
                    command=command, resume=args.resume, progress=not args.quiet and sys.stderr.isatty(),
                    tensorboard=args.tensorboard)
     print(json.dumps({"model": args.out, "ranking": config.ranking, **result.metrics}, indent=2))

@@ -2,19 +2,18 @@
 
 Every trial trains a reward model on the dataset's train split with one combination of the swept settings
 (``ranking_weight``, the grid's ``rows``/``cols`` and ``resolution``, ``steps``, ``lr``, ``weight_decay``,
-``pairs``, ``context``) and reports its validation ranking accuracy and per-move likelihood; the models are kept under
-``<out>/trials``. Trials run in worker processes, or with ``ray_address`` as Ray Tune trials on a local or remote
-Ray cluster (the optional ``[distributed]`` extra), so a user with a cluster sweeps without changing code. The
-test split is never looked at: choose on validation, then measure the chosen model with ``solonav eval-irl``.
+``pairs``, ``context``, ``scene_bias``, ``pairing``, ``seed``, and the ``label`` that ranks the pairs) and
+reports its validation ranking accuracy and per-move likelihood; the models are kept under ``<out>/trials``.
+Trials run in worker processes, or with ``ray_address`` as Ray Tune trials on a local or remote Ray cluster (the
+optional ``[distributed]`` extra), so a user with a cluster sweeps without changing code. The test split is never
+looked at: choose on validation, then measure the chosen model with ``solonav eval-irl``.
 """
 
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import itertools
-import json
 import multiprocessing as mp
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -35,7 +34,7 @@ def _bool(text: str) -> bool:
 _bool.__name__ = "bool"
 SWEEPABLE: dict[str, type | object] = {"ranking_weight": float, "rows": int, "cols": int, "resolution": float,
                                        "steps": int, "lr": float, "weight_decay": float, "pairs": int, "seed": int,
-                                       "context": _bool, "scene_bias": _bool, "pairing": str}
+                                       "context": _bool, "scene_bias": _bool, "pairing": str, "label": str}
 
 
 RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")
@@ -74,7 +73,7 @@ def run_trial(params: dict, data: str, out: str, base: Mapping | None = None) ->
     from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
     from solonav.features import FeatureStack, LocalGrid
-    from solonav.irl.train import TrainConfig, train
+    from solonav.irl.train import TrainConfig, data_digest, train
 
     torch.set_num_threads(1)
     settings = {"rows": 3, "resolution": 1.0, **(base or {}), **params}
@@ -83,15 +82,16 @@ def run_trial(params: dict, data: str, out: str, base: Mapping | None = None) ->
     resolution = float(settings.pop("resolution"))
     if "pairs" in settings:
         settings["pairs_per_step"] = int(settings.pop("pairs"))
+    label = str(settings.pop("label", "svcr")).replace("-", "_")
     stack = FeatureStack(LocalGrid(rows, cols, resolution))
     dataset = DemoDataset.open(data)
-    samples = load_samples(dataset, stack, splits=("train", "val"))
+    samples = load_samples(dataset, stack, splits=("train", "val"), label=label)
     if not samples["val"]:
         raise ConfigError(f"{data} has no validation samples to score a sweep on")
     config = TrainConfig(**settings)
     path = Path(out) / "trials" / f"{trial_name(params)}.pt"
-    digest = hashlib.sha256(f"{dataset.digest()}|{json.dumps(stack.spec.to_dict(), sort_keys=True)}".encode())
-    result = train(samples["train"], samples["val"], stack.spec, config, path, data_digest=digest.hexdigest(),
+    result = train(samples["train"], samples["val"], stack.spec, config, path,
+                   data_digest=data_digest(dataset.digest(), stack.spec, label),
                    command=f"solonav sweep (trial {trial_name(params)})", progress=False)
     metrics = result.metrics
     return {**params, "val_accuracy": metrics["val_ranking_accuracy"], "val_nll": metrics["val_nll_per_move"],

@@ -9,6 +9,7 @@ weight differs. Checkpoints hold the weights, the optimizer state and the metric
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -74,6 +75,14 @@ class TrainConfig:
         d = asdict(self)
         d["hidden"] = list(self.hidden)
         return d
+
+
+def data_digest(dataset_digest: str, spec: FeatureSpec, label: str = "svcr") -> str:
+    """What a model was trained on: the dataset, the grid and features it was cut on, and the label that ranked
+    its pairs (the default "svcr" adds nothing, so earlier models keep their digests)."""
+    labelled = "" if label == "svcr" else f"|label={label.replace('-', '_')}"
+    return hashlib.sha256(f"{dataset_digest}|{json.dumps(spec.to_dict(), sort_keys=True)}{labelled}".encode()
+                          ).hexdigest()
 
 
 @dataclass

@@ -60,3 +60,16 @@ def test_sweep_with_ray_tune_matches_processes(tmp_path, dataset, ray_local):
     key = lambda r: r["ranking_weight"]  # noqa: E731
     assert [r["val_accuracy"] for r in sorted(tuned, key=key)] == [r["val_accuracy"] for r in sorted(local, key=key)]
     assert all(os.path.isfile(r["model"]) for r in tuned)
+
+
+def test_sweep_over_the_label(tmp_path, dataset):
+    assert parse_grid(["label=svcr,operator"]) == {"label": ["svcr", "operator"]}
+    results = run_sweep(dataset, tmp_path / "sweep", {"label": ["svcr"]}, base={"steps": 5}, workers=1,
+                        log=lambda m: None)
+    assert results[0]["label"] == "svcr"
+    with pytest.raises(ConfigError, match="label must be one of"):
+        run_sweep(dataset, tmp_path / "bad", {"label": ["colour"]}, base={"steps": 5}, workers=1, log=lambda m: None)
+    # The robot-caused labels replay each episode's case: the synthetic episodes here have none.
+    with pytest.raises(ConfigError, match="cannot be replayed"):
+        run_sweep(dataset, tmp_path / "none", {"label": ["operator"]}, base={"steps": 5}, workers=1,
+                  log=lambda m: None)
