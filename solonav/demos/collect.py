@@ -31,8 +31,8 @@ import numpy as np
 
 from solonav.demos.demonstrators import make_demonstrator
 from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
-from solonav.demos.samples import episode_case
-from solonav.irl.svcr import SVCRConfig, sudden_changes
+from solonav.demos.samples import episode_case, sudden_by_frame, time_step
+from solonav.irl.svcr import SVCRConfig
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
 from solonav.sim.world import World, WorldConfig
 from solonav.utils.validation import ConfigError, check_in
@@ -204,10 +204,9 @@ def episode_stats(record: EpisodeRecord, *, sudden_change: float = SUDDEN_CHANGE
 def robot_caused_changes(record: EpisodeRecord, config: SVCRConfig | None = None) -> int:
     """The sudden velocity changes (SVCR's definition, every person, the whole scene) that the robot caused: those
     of the recording minus those of its case replayed without the robot (:func:`replay_without_robot`)."""
-    dt = float(record.times[1] - record.times[0]) if len(record.times) > 1 else 0.25
-    pos, vel, goal = replay_without_robot(record)
-    seen = sudden_changes(record.human_vel[1:], dt, config, record.human_pos[1:], record.human_goal[1:])
-    unseen = sudden_changes(vel[1:], dt, config, pos[1:], goal[1:])
+    dt = time_step(record)
+    seen = sudden_by_frame(record.human_pos, record.human_vel, record.human_goal, dt, config)
+    unseen = sudden_by_frame(*replay_without_robot(record), dt, config)
     return int(seen.sum()) - int(unseen.sum())
 
 

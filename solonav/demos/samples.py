@@ -83,6 +83,20 @@ def episode_case(record: EpisodeRecord) -> str:
     return f"{meta.get('scenario', '?')}-{meta.get('split', '?')}-{int(meta['index']):05d}{extra}"
 
 
+def time_step(record: EpisodeRecord) -> float:
+    """The episode's simulation step (s): the recorded world's, else the spacing of its frames."""
+    fallback = record.times[1] - record.times[0] if len(record.times) > 1 else 0.25
+    return float(record.meta.get("world", {}).get("time_step", fallback))
+
+
+def sudden_by_frame(human_pos: np.ndarray, human_vel: np.ndarray, human_goal: np.ndarray, dt: float,
+                    config: SVCRConfig | None = None) -> np.ndarray:
+    """(T, N): whether each person changed velocity suddenly arriving at frame t (SVCR's test). Frame 0 is the
+    rest before the start, so the first recorded velocity, everyone's start-up, is not counted."""
+    sudden = sudden_changes(human_vel[1:], dt, config, human_pos[1:], human_goal[1:])
+    return np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])
+
+
 LABELS = ("svcr", "robot_caused")  # per segment
 LABEL_CHOICES = (*LABELS, "operator")  # per demonstrator, from a split's segments
 
@@ -102,19 +116,17 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
     grid = stack.grid
     svcr_config = svcr_config or SVCRConfig()
     world = record.meta.get("world", {})
-    dt = float(world.get("time_step", record.times[1] - record.times[0] if len(record.times) > 1 else 0.25))
     if tracker_range is None:
         tracker_range = float(world.get("tracker", {}).get("range", 8.0))
-    sudden = sudden_changes(record.human_vel[1:], dt, svcr_config, record.human_pos[1:], record.human_goal[1:])
-    sudden = np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])  # index by frame; frame 0 at rest
+    dt = time_step(record)
+    sudden = sudden_by_frame(record.human_pos, record.human_vel, record.human_goal, dt, svcr_config)
     samples: list[DemoSample] = []
     segments = grid_segments(grid, record.robot_pos, record.robot_goal, record.robot_heading, frame)
     counts = segment_sudden_counts(grid, segments, record.human_pos, sudden)
     caused = counts
     if label == "robot_caused":
         free_pos, free_vel, free_goal = replay_without_robot(record)
-        free = sudden_changes(free_vel[1:], dt, svcr_config, free_pos[1:], free_goal[1:])
-        free = np.concatenate([np.zeros((1, free.shape[1]), bool), free])
+        free = sudden_by_frame(free_pos, free_vel, free_goal, dt, svcr_config)
         caused = counts - segment_sudden_counts(grid, segments, free_pos, free)
     for segment, count, rated in zip(segments, counts, caused, strict=True):
         t0, t_exit, pose = segment.start, segment.end, segment.pose
