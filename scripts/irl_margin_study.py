@@ -152,7 +152,6 @@ def report_margin(what: str, boot: dict) -> None:
 
 def robot_caused_part(data: str, held_out: str, held_splits: tuple, stack, tmp: Path, episodes: int) -> dict:
     """Part 9: the robot-caused label (sudden changes minus those of the robot-free replay, per metre)."""
-    splits = load_samples(DemoDataset.open(data), stack)
     caused = load_samples(DemoDataset.open(data), stack, label="robot_caused")
     held = [s for v in load_samples(DemoDataset.open(held_out), stack, splits=held_splits).values() for s in v]
     held_caused = [s for v in load_samples(DemoDataset.open(held_out), stack, splits=held_splits,
@@ -171,8 +170,9 @@ def robot_caused_part(data: str, held_out: str, held_splits: tuple, stack, tmp: 
     out["svcr_ranks_robot_caused"] = accuracy(-plain, held_caused)
     print(f"the recorded SVCR as a ranker of the robot-caused label: {out['svcr_ranks_robot_caused']:.1f} %")
     models = {m: tmp / f"svcr_{m}.pt" for m in ("tdirl", "dirl")}
-    for m, path in models.items():
-        if not path.exists():
+    if not all(path.exists() for path in models.values()):  # part 8 of this run may have trained them
+        splits = load_samples(DemoDataset.open(data), stack, splits=("train", "val"))
+        for m, path in models.items():
             fit(splits, stack.spec, path, ranking=m == "tdirl")
     boot = compare_reward_models(models, held_out, held_splits, label="robot_caused")
     out["trained_on_svcr"] = {k: boot[k] for k in ("models", "differences")}
