@@ -31,8 +31,8 @@ import numpy as np
 
 from solonav.demos.demonstrators import make_demonstrator
 from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
-from solonav.demos.samples import episode_case, sudden_by_frame, time_step
-from solonav.irl.svcr import SVCRConfig
+from solonav.demos.samples import episode_case, time_step
+from solonav.irl.svcr import SVCRConfig, sudden_by_frame
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
 from solonav.sim.world import World, WorldConfig
 from solonav.utils.validation import ConfigError, check_in

@@ -16,7 +16,7 @@ import numpy as np
 from solonav.demos.recording import EpisodeRecord, replay_without_robot
 from solonav.features import FeatureInput, FeatureStack, GridPose, LocalGrid
 from solonav.features.grid import grid_segments
-from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_changes, svcr
+from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_by_frame, svcr
 from solonav.utils.validation import ConfigError, check_in
 
 
@@ -87,14 +87,6 @@ def time_step(record: EpisodeRecord) -> float:
     """The episode's simulation step (s): the recorded world's, else the spacing of its frames."""
     fallback = record.times[1] - record.times[0] if len(record.times) > 1 else 0.25
     return float(record.meta.get("world", {}).get("time_step", fallback))
-
-
-def sudden_by_frame(human_pos: np.ndarray, human_vel: np.ndarray, human_goal: np.ndarray, dt: float,
-                    config: SVCRConfig | None = None) -> np.ndarray:
-    """(T, N): whether each person changed velocity suddenly arriving at frame t (SVCR's test). Frame 0 is the
-    rest before the start, so the first recorded velocity, everyone's start-up, is not counted."""
-    sudden = sudden_changes(human_vel[1:], dt, config, human_pos[1:], human_goal[1:])
-    return np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])
 
 
 LABELS = ("svcr", "robot_caused")  # per segment

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from solonav.features.grid import LocalGrid, grid_segments
-from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_changes
+from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_by_frame
 from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
 from solonav.sim.world import Event, Trajectory
 
@@ -72,8 +72,7 @@ def episode_sudden_changes(traj: Trajectory, robot_goal: np.ndarray, grid: Local
     grid = grid or LocalGrid()
     dt = float(traj.times[1] - traj.times[0])
     # Frame 0 is at rest: the velocities start at frame 1, as the demonstrations' samples count them.
-    sudden = sudden_changes(traj.human_vel[1:], dt, config, traj.human_pos[1:], traj.human_goal[1:])
-    sudden = np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])
+    sudden = sudden_by_frame(traj.human_pos, traj.human_vel, traj.human_goal, dt, config)
     segments = grid_segments(grid, traj.robot_pos, robot_goal)
     return int(segment_sudden_counts(grid, segments, traj.human_pos, sudden).sum())
 

@@ -76,6 +76,14 @@ def sudden_changes(velocities: np.ndarray, dt: float, config: SVCRConfig | None 
     return out
 
 
+def sudden_by_frame(human_pos: np.ndarray, human_vel: np.ndarray, human_goal: np.ndarray, dt: float,
+                    config: SVCRConfig | None = None) -> np.ndarray:
+    """(T, N): whether each person changed velocity suddenly arriving at frame t (SVCR's test). Frame 0 is the
+    rest before the start, so the first recorded velocity, everyone's start-up, is not counted."""
+    sudden = sudden_changes(human_vel[1:], dt, config, human_pos[1:], human_goal[1:])
+    return np.concatenate([np.zeros((1, sudden.shape[1]), bool), sudden])
+
+
 def svcr(count: int | float, path_length: float, config: SVCRConfig | None = None) -> float:
     """The rate: sudden changes per metre of robot path (path length floored at ``min_length``)."""
     config = config or SVCRConfig()
