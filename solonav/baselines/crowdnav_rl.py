@@ -47,12 +47,13 @@ import torch
 from torch import nn
 
 from solonav.baselines.orca import ORCARobot
-from solonav.baselines.value_nets import JOINT_STATE_DIM, make_value_net
+from solonav.baselines.value_nets import JOINT_STATE_DIM, NETWORKS, make_value_net
 from solonav.sim.robot import ActionVW, ActionXY, Command, RobotConfig
 from solonav.sim.scenarios import make_scene
 from solonav.sim.world import EpisodeInfo, Event, Observation, World, WorldConfig
 from solonav.utils.io import atomic_write_bytes, atomic_write_text
 from solonav.utils.validation import ConfigError, check_in, check_positive
+from solonav.utils.weights import load_state_into, load_weights_file
 
 GAMMA = 0.9
 SPEED_SAMPLES = 5
@@ -566,10 +567,18 @@ def save_value_net(net: nn.Module, path: str | Path, record: dict | None = None)
 def load_value_net(path: str | Path, kind: str | None = None) -> nn.Module:
     """Load a network saved by :func:`save_value_net` (``weights_only=True``); ``kind`` from its record by default."""
     path = Path(path)
+    state_dict = load_weights_file(path, "value network")
     if kind is None:
-        kind = json.loads(path.with_suffix(".json").read_text())["kind"]
+        record_file = path.with_suffix(".json")
+        try:
+            kind = json.loads(record_file.read_text())["kind"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(f"{record_file}: no readable record naming the network kind of {path.name} "
+                              f"({type(exc).__name__}: {exc})") from None
+    if kind not in NETWORKS:
+        raise ConfigError(f"{path}: value network kind must be one of {sorted(NETWORKS)}, got {kind!r}")
     net = make_value_net(kind)
-    net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+    load_state_into(net, state_dict, path, f"{kind} value network")
     return net.eval()
 
 

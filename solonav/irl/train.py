@@ -36,6 +36,7 @@ from solonav.irl.reward_net import RewardNet, RewardNetConfig
 from solonav.mdp import GridMDP
 from solonav.utils.io import atomic_path, atomic_write_text
 from solonav.utils.validation import ConfigError, check_positive
+from solonav.utils.weights import load_state_into, load_weights_file
 
 MODEL_FORMAT = "solonav-reward-model"
 MODEL_VERSION = 1
@@ -131,13 +132,18 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
     ckpt_path = out.with_suffix(out.suffix + ".ckpt")
     start_step, log = 0, []
     if resume and ckpt_path.exists():
-        state = torch.load(ckpt_path, weights_only=True)
-        if state.get("config") != config.to_dict() or state.get("data_digest") != data_digest:
+        state = load_weights_file(ckpt_path, "training checkpoint")
+        if not isinstance(state, dict) or state.get("config") != config.to_dict() \
+                or state.get("data_digest") != data_digest:
             raise ConfigError(f"{ckpt_path}: checkpoint was made with another configuration or dataset; "
                               "delete it or train without --resume")
-        net.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        start_step, log = int(state["step"]), list(state["log"])
+        load_state_into(net, state.get("model"), ckpt_path, "training checkpoint")
+        try:
+            optimizer.load_state_dict(state["optimizer"])
+            start_step, log = int(state["step"]), list(state["log"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{ckpt_path}: incomplete training checkpoint ({type(exc).__name__}: {exc}); "
+                              "delete it or train without --resume") from None
     weight = config.ranking_weight if config.ranking else 0.0
     writer = _tensorboard_writer(tensorboard, start_step) if tensorboard is not None else None
     bar = None
@@ -241,21 +247,25 @@ def _json_default(value):
 def load_reward_model(path: str | Path, expected: FeatureSpec | None = None) -> tuple[RewardNet, dict]:
     """Load a model without executing code (``weights_only``); refuse one whose features or grid differ."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"model file {str(path)!r} does not exist")
+    payload = load_weights_file(path, "solonav reward model")
     try:
-        payload = torch.load(path, weights_only=True, map_location="cpu")
         record = json.loads(payload["record_json"])
-    except Exception as exc:  # noqa: BLE001 - any unreadable file gets the same clear message
+        state_dict = payload["state_dict"]
+    except Exception as exc:  # noqa: BLE001 - any payload without its record gets the same clear message
         raise ConfigError(f"{path}: not a readable solonav reward model ({type(exc).__name__}: {exc})") from None
-    if record.get("format") != MODEL_FORMAT or record.get("version") != MODEL_VERSION:
+    if not isinstance(record, dict) or record.get("format") != MODEL_FORMAT or record.get("version") != MODEL_VERSION:
         raise ConfigError(f"{path}: not a version-{MODEL_VERSION} {MODEL_FORMAT} file")
-    spec = FeatureSpec.from_dict(record["feature_spec"])
+    try:
+        spec = FeatureSpec.from_dict(record["feature_spec"])
+        cfg = record["reward_net"]
+        net_config = RewardNetConfig(cfg["in_channels"], tuple(cfg["hidden"]), cfg["activation"],
+                                     bool(cfg.get("context", False)), bool(cfg.get("scene_bias", False)))
+    except (KeyError, TypeError, ValueError) as exc:  # ConfigError included: say which file it came from
+        detail = f"missing {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise ConfigError(f"{path}: invalid model record ({detail})") from None
     if expected is not None:
         expected.check_compatible(spec, what=f"model {path.name}")
-    cfg = record["reward_net"]
-    net = RewardNet(RewardNetConfig(cfg["in_channels"], tuple(cfg["hidden"]), cfg["activation"],
-                                    bool(cfg.get("context", False)), bool(cfg.get("scene_bias", False))))
-    net.load_state_dict(payload["state_dict"])
+    net = RewardNet(net_config)
+    load_state_into(net, state_dict, path, "reward model")
     net.eval()
     return net, record

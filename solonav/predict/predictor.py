@@ -25,6 +25,7 @@ import torch
 from solonav.predict.models import ModelConfig, build_model, scene_pairs
 from solonav.utils.io import atomic_path, atomic_write_text
 from solonav.utils.validation import ConfigError
+from solonav.utils.weights import load_state_into, load_weights_file
 
 FORMAT = "solonav.predict.model"
 FORMAT_VERSION = 1
@@ -184,12 +185,7 @@ def load_model(path: str | os.PathLike, *, obs_len: int | None = None, pred_len:
     refused rather than silently fed the wrong history.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"no model file {str(path)!r}")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - any unpickling failure is a bad file
-        raise ConfigError(f"{path}: not a loadable weights-only model file ({type(exc).__name__}: {exc})") from None
+    payload = load_weights_file(path, "solonav predictor")
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise ConfigError(f"{path}: not a solonav predictor file (format tag {FORMAT!r} missing)")
     if payload.get("version") != FORMAT_VERSION:
@@ -212,12 +208,7 @@ def load_model(path: str | os.PathLike, *, obs_len: int | None = None, pred_len:
         if value is not None and getattr(config, key) != value:
             raise ConfigError(f"{path}: model has {key}={getattr(config, key)!r} but {value!r} is required")
     model = build_model(config)
-    try:
-        model.load_state_dict(payload["state_dict"], strict=True)
-    except (RuntimeError, KeyError, TypeError) as exc:
-        first = str(exc).strip().splitlines()
-        raise ConfigError(f"{path}: weights do not match the stored config {config.to_dict()}: "
-                          f"{' '.join(s.strip() for s in first[:4])}") from None
+    load_state_into(model, payload.get("state_dict"), path, "predictor")
     return TorchPredictor(model, record, path)
 
 

@@ -307,6 +307,22 @@ def test_value_policy_refuses_a_network_of_another_kind(tmp_path):
         ValueNetworkPolicy(make_value_net("sarl"), lookahead="psychic")
 
 
+def test_value_nets_without_a_fitting_record_are_refused(tmp_path):
+    path = save_value_net(make_value_net("sarl"), tmp_path / "net.pt")
+    path.with_suffix(".json").write_text(json.dumps({"kind": "cadrl"}))
+    with pytest.raises(ConfigError, match=r"net\.pt: the cadrl value network weights do not fit .*Missing key"):
+        load_value_net(path)
+    path.with_suffix(".json").write_text(json.dumps({"kind": "gpt"}))
+    with pytest.raises(ConfigError, match=r"net\.pt: value network kind must be one of .*'gpt'"):
+        load_value_net(path)
+    path.with_suffix(".json").unlink()
+    with pytest.raises(ConfigError, match=r"net\.json: no readable record naming the network kind of net\.pt"):
+        load_value_net(path)
+    assert load_value_net(path, "sarl").kind == "sarl"
+    with pytest.raises(ConfigError, match=r"value network file .*none\.pt.* does not exist"):
+        load_value_net(tmp_path / "none.pt", "sarl")
+
+
 def test_save_load_round_trip(tmp_path):
     torch.manual_seed(0)
     states = torch.randn(3, 4, 13)

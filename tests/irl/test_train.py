@@ -143,6 +143,38 @@ def test_model_round_trip_and_refusal_of_a_mismatched_grid(tmp_path):
     assert load_reward_model(tmp_path / "n.pt")[1]["train_config"] is None
 
 
+def test_models_whose_weights_or_record_are_broken_are_refused(tmp_path):
+    train(toy_samples(30, 0), [], SPEC, TrainConfig(steps=5), tmp_path / "m.pt", progress=False)
+    payload = torch.load(tmp_path / "m.pt", weights_only=True)
+    record = json.loads(payload["record_json"])
+
+    def saved(name, **changes):
+        torch.save({**payload, **changes}, tmp_path / name)
+        return tmp_path / name
+
+    wider = dict(record, reward_net=dict(record["reward_net"], hidden=[7, *record["reward_net"]["hidden"][1:]]))
+    with pytest.raises(ConfigError, match=r"wider\.pt: the reward model weights do not fit .*size mismatch"):
+        load_reward_model(saved("wider.pt", record_json=json.dumps(wider)))
+    first = next(iter(payload["state_dict"]))
+    nan = {k: (torch.full_like(v, float("nan")) if k == first else v) for k, v in payload["state_dict"].items()}
+    with pytest.raises(ConfigError, match=rf"nan\.pt: the reward model weight '{first}' holds NaN"):
+        load_reward_model(saved("nan.pt", state_dict=nan))
+    no_spec = {k: v for k, v in record.items() if k != "feature_spec"}
+    with pytest.raises(ConfigError, match=r"nospec\.pt: invalid model record \(missing 'feature_spec'\)"):
+        load_reward_model(saved("nospec.pt", record_json=json.dumps(no_spec)))
+    bad_net = dict(record, reward_net=dict(record["reward_net"], activation="sparkle"))
+    with pytest.raises(ConfigError, match=r"act\.pt: invalid model record \(.*sparkle"):
+        load_reward_model(saved("act.pt", record_json=json.dumps(bad_net)))
+
+
+def test_resume_refuses_a_corrupt_checkpoint_by_name(tmp_path):
+    samples = toy_samples(30, 0)
+    config = TrainConfig(steps=10, checkpoint_every=5)
+    (tmp_path / "m.pt.ckpt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match=r"m\.pt\.ckpt: not a readable training checkpoint file"):
+        train(samples, [], SPEC, config, tmp_path / "m.pt", progress=False, resume=True)
+
+
 def test_all_equal_svcr_is_a_clear_error(tmp_path):
     samples = toy_samples(10, 0)
     for s in samples:

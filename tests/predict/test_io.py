@@ -63,7 +63,7 @@ def test_weights_not_matching_their_config_are_refused(tmp_path):
     payload["config"]["hidden"] = 32  # tensors are still hidden=16
     torch.save(payload, path)
     (tmp_path / "m.json").unlink()
-    with pytest.raises(ConfigError, match="weights do not match the stored config"):
+    with pytest.raises(ConfigError, match=r"m\.pt: the predictor weights do not fit the network .*size mismatch"):
         load_model(path)
 
 
@@ -76,7 +76,7 @@ def test_loading_never_executes_code(tmp_path, capsys):
     path = tmp_path / "evil.pt"
     with open(path, "wb") as fh:
         pickle.dump({"format": "solonav.predict.model", "x": _Evil()}, fh, protocol=2)
-    with pytest.raises(ConfigError, match="not a loadable weights-only model file"):
+    with pytest.raises(ConfigError, match=r"evil\.pt: not a readable solonav predictor file"):
         load_model(path)
     assert "must never run" not in capsys.readouterr().out
     other = tmp_path / "other.pt"
@@ -89,5 +89,5 @@ def test_get_predictor_names(tmp_path):
     assert get_predictor("cv").name == "cv" and get_predictor("linear").name == "linear"
     with pytest.raises(ConfigError, match="--model must be one of"):
         get_predictor("gpt")
-    with pytest.raises(ConfigError, match="no model file"):
+    with pytest.raises(ConfigError, match=r"solonav predictor file .*none\.pt.* does not exist"):
         get_predictor(str(tmp_path / "none.pt"))
