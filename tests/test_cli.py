@@ -57,6 +57,27 @@ def test_bad_input_is_a_clear_error(capsys, argv, message):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(("argv", "message"), [
+    (["render", "--out", "{tmp}/episode.txt"], "--out: cannot write a picture as 'txt'"),
+    (["render", "--out", "{tmp}/episode.png", "--gif", "{tmp}/episode.png"], "--gif must end in .gif or .mp4"),
+    (["features", "--out", "{tmp}/features.doc"], "--out: cannot write a picture as 'doc'"),
+    (["navigate", "--out", "{tmp}/navigate.xyz"], "--out: cannot write a picture as 'xyz'"),
+    (["demo", "--episodes", "0", "--out-dir", "{tmp}"], "--episodes must be >= 1, got 0"),
+])
+def test_a_picture_that_cannot_be_written_is_refused_before_any_work(tmp_path, capsys, argv, message):
+    assert main([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
+    assert message in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("text", [b"robot: [", b"robot: \xff\xfe"])
+def test_config_file_that_is_not_yaml_is_refused(tmp_path, capsys, text):
+    path = tmp_path / "world.yaml"
+    path.write_bytes(text)
+    assert main(["eval", "--config", str(path), "--episodes", "1"]) == 2
+    assert f"--config: {path} is not valid YAML" in capsys.readouterr().err
+
+
 def test_config_file_with_unknown_field_is_refused(tmp_path, capsys):
     path = tmp_path / "world.yaml"
     path.write_text("time_step: 0.1\nrobot:\n  radius: 0.35\n  wheels: 2\n")

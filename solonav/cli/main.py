@@ -30,7 +30,10 @@ def _world_config(args: argparse.Namespace):
         path = Path(args.config)
         if not path.is_file():
             raise ConfigError(f"--config: no such file {str(path)!r}")
-        data = yaml.safe_load(path.read_text()) or {}
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"--config: {path} is not valid YAML: {exc}") from None
         if not isinstance(data, dict):
             raise ConfigError(f"--config: {path} must hold a mapping of WorldConfig fields, got {type(data).__name__}")
         config = config_from_dict(WorldConfig, data)
@@ -147,12 +150,16 @@ def _print_summary(summary: dict) -> None:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from solonav.eval.plots import animate_episode, plot_episode
+    from solonav.eval.plots import animate_episode, animation_suffix, plot_episode
     from solonav.eval.runner import EpisodeSpec, run_episode
     from solonav.policies import policy_factory
     from solonav.sim.scenarios import make_scene
     from solonav.sim.world import World
+    from solonav.utils.io import picture_format
 
+    picture_format(args.out, "--out")
+    if args.gif:
+        animation_suffix(args.gif, "--gif")
     config = _world_config(args)
     options = (("human_num", args.humans),) if args.humans is not None else ()
     spec = EpisodeSpec(args.scenario, args.split, args.index, options)
@@ -177,6 +184,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from solonav.sim.robot import RobotConfig
     from solonav.sim.world import WorldConfig
 
+    if args.episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
     specs = [EpisodeSpec("circle_crossing", "test", i) for i in range(args.episodes)]
     runs = [("solo", {}, True), ("orca", {"safety_space": 0.15}, True), ("solo", {}, False),
             ("orca", {"safety_space": 0.0}, False)]
@@ -214,9 +223,11 @@ def cmd_features(args: argparse.Namespace) -> int:
     from solonav.policies import policy_factory
     from solonav.sim.scenarios import make_scene
     from solonav.sim.world import World
+    from solonav.utils.io import picture_format
 
     if args.time < 0:
         raise ConfigError(f"--time must be >= 0, got {args.time}")
+    picture_format(args.out, "--out")
     config = _world_config(args)
     world = World(config)
     policy = policy_factory(args.policy, **_policy_options(args))()
@@ -254,9 +265,12 @@ def cmd_navigate(args: argparse.Namespace) -> int:
     from solonav.planning.maps import example_map_path, load_map
     from solonav.planning.navigate import navigate, plot_navigation
     from solonav.policies import policy_factory
+    from solonav.utils.io import picture_format
 
     if args.humans < 0:
         raise ConfigError(f"--humans must be >= 0, got {args.humans}")
+    if args.out:
+        picture_format(args.out, "--out")
     occupancy_map = load_map(args.map or example_map_path())
     options = {"model": args.model} if args.model else {}
     policy = policy_factory(args.policy, **options)()

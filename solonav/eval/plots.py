@@ -43,7 +43,7 @@ from solonav.sim.render import (  # noqa: F401 - re-exported: plots.py is where 
 )
 from solonav.sim.scenarios import Scene
 from solonav.sim.world import Trajectory
-from solonav.utils.io import atomic_path
+from solonav.utils.io import atomic_path, save_figure
 from solonav.utils.validation import ConfigError, check_positive
 
 Limits = tuple[float, float, float, float]
@@ -127,11 +127,15 @@ def draw_episode(ax: Axes, traj: Trajectory, scene: Scene, *, robot_radius: floa
 
 def _save(fig: Figure, path: str | os.PathLike) -> Path:
     """Write ``fig`` atomically to ``path``, in the format of its suffix (PNG without one)."""
-    target = Path(path)
-    fmt = target.suffix.lstrip(".").lower() or "png"
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp, format=fmt, bbox_inches="tight")
-    return target
+    return save_figure(fig, path, bbox_inches="tight")
+
+
+def animation_suffix(path: str | os.PathLike, name: str = "animation path") -> str:
+    """``.gif`` or ``.mp4``, the formats :func:`animate_episode` writes; anything else raises ConfigError."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ConfigError(f"{name} must end in .gif or .mp4, got {str(path)!r}")
+    return suffix
 
 
 def plot_episode(traj: Trajectory, scene: Scene, path: str | os.PathLike, *, robot_radius: float = 0.3,
@@ -214,9 +218,7 @@ def animate_episode(traj: Trajectory, scene: Scene, path: str | os.PathLike, *, 
     ``fps`` defaults to real time (1 / time step); ``trail`` keeps that many past positions (all by default).
     """
     target = Path(path)
-    suffix = target.suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise ConfigError(f"animation path must end in .gif or .mp4, got {str(path)!r}")
+    suffix = animation_suffix(path)
     times = np.asarray(traj.times, float)
     if fps is None:
         fps = 1.0 / float(times[1] - times[0]) if len(times) > 1 else 1.0

@@ -10,7 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from solonav.features.stack import FeatureSpec
-from solonav.utils.io import atomic_path
+from solonav.utils.io import save_figure
 
 # An illustrative hand-weighted reward over the default channels, used until a learned model is given.
 HAND_WEIGHTS = {"goal_distance": -1.0, "free": 0.0, "unknown": -0.3, "occupied": -5.0, "predicted_path": 1.0,
@@ -50,7 +50,4 @@ def plot_feature_maps(phi: np.ndarray, spec: FeatureSpec, path: str | Path, *, r
     fig.suptitle(title or f"features on a {spec.rows}x{spec.cols} grid, {spec.resolution} m cells (robot: red)",
                  fontsize=10)
     fig.tight_layout()
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp)
-    return target
+    return save_figure(fig, path)

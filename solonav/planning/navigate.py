@@ -157,12 +157,10 @@ def navigate(occupancy_map: OccupancyMap, start, goals, *, policy: SoloPlanner, 
 def plot_navigation(occupancy_map: OccupancyMap, result: NavigationResult, path, title: str | None = None):
     """The map with the global paths, the robot's and the people's trajectories, and below it the local grid's
     reward map and planned cells at a few moments."""
-    from pathlib import Path as FilePath
-
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from solonav.utils.io import atomic_path
+    from solonav.utils.io import save_figure
 
     snaps = [s for leg in result.legs for s in leg.snapshots][:4]
     fig = Figure(figsize=(11, 9), dpi=100)
@@ -206,7 +204,4 @@ def plot_navigation(occupancy_map: OccupancyMap, result: NavigationResult, path,
         sub.set_yticks([])
         fig.colorbar(im, ax=sub, fraction=0.046)
     fig.tight_layout()
-    target = FilePath(path)
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp)
-    return target
+    return save_figure(fig, path)

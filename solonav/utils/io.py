@@ -45,3 +45,27 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def picture_format(path: str | os.PathLike, name: str = "picture") -> str:
+    """The matplotlib format named by a picture path's suffix (PNG without one); a suffix that matplotlib cannot
+    write raises ConfigError naming ``name`` and the path, before any work is done."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    from solonav.utils.validation import ConfigError
+
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    supported = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in supported:
+        raise ConfigError(f"{name}: cannot write a picture as {fmt!r} ({str(path)!r}); use a suffix of "
+                          + ", ".join(f".{s}" for s in sorted(supported)))
+    return fmt
+
+
+def save_figure(fig, path: str | os.PathLike, name: str = "picture", **savefig_kwargs) -> Path:
+    """Write a matplotlib figure atomically to ``path``, in the format of its suffix (PNG without one)."""
+    fmt = picture_format(path, name)
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format=fmt, **savefig_kwargs)
+    return target

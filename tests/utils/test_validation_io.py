@@ -40,6 +40,24 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
     assert [p.name for p in target.parent.iterdir()] == ["out.txt"]
 
 
+def test_figures_are_written_in_the_format_of_their_suffix_or_refused(tmp_path):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from solonav.utils.io import picture_format, save_figure
+
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    fig.add_subplot().plot([0, 1], [1, 0])
+    assert save_figure(fig, tmp_path / "a.png").read_bytes().startswith(b"\x89PNG")
+    assert b"<svg" in save_figure(fig, tmp_path / "a.SVG").read_bytes()
+    assert save_figure(fig, tmp_path / "plain").read_bytes().startswith(b"\x89PNG")  # no suffix: PNG
+    assert picture_format("x.pdf") == "pdf"
+    with pytest.raises(ConfigError, match=r"--out: cannot write a picture as 'txt' \('.*a\.txt'\); use a suffix of"):
+        save_figure(fig, tmp_path / "a.txt", "--out")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.SVG", "a.png", "plain"]
+
+
 def test_a_world_config_survives_its_json_record():
     import json
     import math
