@@ -163,12 +163,21 @@ class DemoDataset:
                 return DemoDataset(root)
             raise DatasetError(f"{root}: no {MANIFEST} (not a solonav demonstration dataset)")
         try:
-            data = json.loads(manifest.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
+            data = json.loads(manifest.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise DatasetError(f"{manifest}: unreadable manifest ({exc})") from None
-        if data.get("format") != FORMAT or data.get("version") != VERSION:
+        if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("version") != VERSION:
             raise DatasetError(f"{manifest}: not a version-{VERSION} {FORMAT} manifest")
-        return DemoDataset(root, list(data.get("episodes", [])))
+        entries = data.get("episodes", [])
+        if not isinstance(entries, list):
+            raise DatasetError(f"{manifest}: episodes must be a list, got {type(entries).__name__}")
+        for i, entry in enumerate(entries):
+            if not isinstance(entry, dict) or not all(isinstance(entry.get(key), str)
+                                                      for key in ("episode_id", "file", "split")) \
+                    or Path(entry["file"]).name != entry["file"]:
+                raise DatasetError(f"{manifest}: episodes[{i}] must name its episode_id, split and a file in the "
+                                   f"dataset folder, got {entry!r}"[:300])
+        return DemoDataset(root, list(entries))
 
     def _write_manifest(self) -> None:
         payload = {"format": FORMAT, "version": VERSION, "episodes": self.entries}

@@ -76,6 +76,22 @@ def test_episode_files_round_trip_and_refuse_bad_files(tmp_path):
         DemoDataset.open(tmp_path / "missing")
 
 
+@pytest.mark.parametrize(("manifest", "message"), [
+    (b"{", "unreadable manifest"),
+    (b"\xff\xfe", "unreadable manifest"),
+    (b"[]", "not a version-1 solonav-demo manifest"),
+    (b'{"format": "solonav-demo", "version": 1, "episodes": {}}', "episodes must be a list, got dict"),
+    (b'{"format": "solonav-demo", "version": 1, "episodes": [3]}', r"episodes\[0\] must name"),
+    (b'{"format": "solonav-demo", "version": 1, "episodes": [{"episode_id": "e0", "file": "../e0.npz", '
+     b'"split": "train"}]}', r"episodes\[0\] must name its episode_id, split and a file in the dataset folder"),
+])
+def test_a_broken_manifest_is_refused_by_name(tmp_path, manifest, message):
+    DemoDataset.open(tmp_path / "ds", create=True).add(straight_record(), "train")
+    (tmp_path / "ds" / "manifest.json").write_bytes(manifest)
+    with pytest.raises(DatasetError, match=r"ds/manifest\.json: " + message):
+        DemoDataset.open(tmp_path / "ds")
+
+
 def test_foreign_npz_and_version_are_refused(tmp_path, monkeypatch):
     from solonav.demos import recording
 
