@@ -126,6 +126,17 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _nan_to_null(value):
+    """JSON has no NaN: an interval that cannot be drawn is written as null."""
+    if isinstance(value, float) and value != value:
+        return None
+    if isinstance(value, dict):
+        return {k: _nan_to_null(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_nan_to_null(v) for v in value]
+    return value
+
+
 def cmd_eval_irl(args: argparse.Namespace) -> int:
     from solonav.eval.ranking import SPLITS, compare_ranked, load_for_ranking, ranking_metrics
 
@@ -148,12 +159,13 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         out["ranking_accuracy_ci"] = mine["ci"]
     else:
         out[f"ranking_accuracy_{args.pairing}_pairs"] = mine
-    out["bootstrap"] = {k: boot[k] for k in ("cluster", "clusters", "pairing", "resamples", "level", "seed")}
+    out["bootstrap"] = {k: boot[k] for k in ("cluster", "clusters", "pairing", "resamples", "level", "seed", "note")
+                        if k in boot}
     if args.compare:
         out["compared"] = {name: boot["models"][name] for name in args.compare}
         out["differences"] = boot["differences"]
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(_nan_to_null(out), indent=2))
         return 0
     for key, value in out.items():
         if not isinstance(value, dict | list):
@@ -167,16 +179,23 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     which = "all pairs" if args.pairing == "all" else f"{args.pairing} pairs"
     if args.best_level:
         which += ", every reward at its best constant level"
-    print(f"{which}, {level} % intervals from a bootstrap over {boot['clusters']} {boot['cluster']}s:")
+    clusters = f"{boot['clusters']} {boot['cluster']}{'s' if boot['clusters'] > 1 else ''}"
+    print(f"{which}, {level} % intervals from a bootstrap over {clusters}:")
+    if "note" in boot:
+        print(f"  note: {boot['note']}")
+
+    def interval(ci: list[float], sign: str = "") -> str:
+        low, high = ci
+        return "no interval" if low != low else f"[{100 * low:{sign}.1f}, {100 * high:{sign}.1f}]"
+
     for name, figures in {args.model: mine, **out.get("compared", {})}.items():
-        low, high = figures["ci"]
         shift = f" (level {boot['reward_levels'][name]:+.3f})" if args.best_level else ""
-        print(f"  {name}: accuracy {100 * figures['accuracy']:.1f} % [{100 * low:.1f}, {100 * high:.1f}] "
+        print(f"  {name}: accuracy {100 * figures['accuracy']:.1f} % {interval(figures['ci'])} "
               f"over {figures['pairs']} pairs{shift}")
     for name, figures in out.get("differences", {}).items():
-        low, high = figures["ci"]
-        print(f"  {name}: {100 * figures['value']:+.1f} points [{100 * low:+.1f}, {100 * high:+.1f}], "
-              f"positive in {100 * figures['share_positive']:.2f} % of resamples")
+        share = figures["share_positive"]
+        print(f"  {name}: {100 * figures['value']:+.1f} points {interval(figures['ci'], '+')}"
+              + ("" if share != share else f", positive in {100 * share:.2f} % of resamples"))
     return 0
 
 

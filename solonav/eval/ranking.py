@@ -159,15 +159,21 @@ def weighted_pair_accuracy(returns: np.ndarray, svcr: np.ndarray, weights: np.nd
     return _ratio(*_weighted_totals(correct, distinct, w, within))
 
 
+FEW_CLUSTERS = 10  # below this many resampled clusters a percentile interval is rough
+
+
 def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray], groups: dict[str, list[str]],
-                      *, within: bool = False, resamples: int = 2000, seed: int = 0, level: float = 0.95) -> dict:
+                      *, within: bool = False, resamples: int = 2000, seed: int = 0, level: float = 0.95,
+                      cluster_name: str = "cluster") -> dict:
     """Ranking accuracy of several reward models with percentile intervals from a paired cluster bootstrap.
 
     ``groups[name][k]`` labels the cluster of model ``name``'s sample k (its episode, or its case). Samples of one
     cluster are not independent, so whole clusters are resampled (with replacement), the same draw for every
     model; each model's samples may come from its own grid. ``within``: only pairs inside a cluster count.
     Returns each model's accuracy, pair count and interval, and for every model after the first the difference
-    (first - it) with its interval.
+    (first - it) with its interval. Resampling a single cluster cannot show how the figures vary, so with one
+    cluster every interval (and ``share_positive``) is NaN; with fewer than :data:`FEW_CLUSTERS` ``note`` says
+    that the intervals are rough.
     """
     names = list(returns)
     if not names:
@@ -192,17 +198,23 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
 
     def interval(values: np.ndarray) -> list[float]:
         finite = values[np.isfinite(values)]
-        return [float(np.percentile(finite, tail)), float(np.percentile(finite, 100 - tail))] if len(finite) else \
-            [float("nan"), float("nan")]
+        return [float(np.percentile(finite, tail)), float(np.percentile(finite, 100 - tail))] \
+            if len(finite) and len(ids) > 1 else [float("nan"), float("nan")]
 
     out = {"clusters": len(ids), "resamples": resamples, "level": level, "seed": seed,
            "models": {n: {"accuracy": point[n], "pairs": pairs[n], "ci": interval(boot[n])} for n in names},
            "differences": {}}
+    if len(ids) < FEW_CLUSTERS:
+        out["note"] = (f"only {len(ids)} {cluster_name}{'s' if len(ids) > 1 else ''}: "
+                       + ("no interval can be drawn from one" if len(ids) < 2 else
+                          f"intervals from fewer than {FEW_CLUSTERS} are rough"))
     first = names[0]
     for name in names[1:]:
         diff = boot[first] - boot[name]
-        out["differences"][f"{first} - {name}"] = {"value": point[first] - point[name], "ci": interval(diff),
-                                                   "share_positive": float(np.mean(diff[np.isfinite(diff)] > 0))}
+        finite = diff[np.isfinite(diff)]
+        out["differences"][f"{first} - {name}"] = {
+            "value": point[first] - point[name], "ci": interval(diff),
+            "share_positive": float(np.mean(finite > 0)) if len(finite) and len(ids) > 1 else float("nan")}
     return out
 
 
@@ -291,7 +303,7 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
                                          scale=float(reward.std()))
             returns[name] = returns[name] + levels[name] * discounts
     out = bootstrap_ranking(returns, svcr, groups, within=within, resamples=resamples, seed=seed,
-                            level=level)
+                            level=level, cluster_name=cluster)
     if best_levels:
         out["reward_levels"] = levels
     return {"cluster": cluster, "pairing": pairing, **out}

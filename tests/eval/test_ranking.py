@@ -49,6 +49,27 @@ def test_bootstrap_is_paired_reproducible_and_brackets_the_estimate():
         bootstrap_ranking(*args, level=1.5)
 
 
+def test_too_few_clusters_give_no_interval_or_a_rough_one():
+    rng = np.random.default_rng(1)
+    svcr = rng.choice([0.0, 0.2, 0.6], size=30)
+    returns = {"a": -svcr + rng.normal(scale=0.2, size=30), "b": rng.normal(size=30)}
+
+    def run(clusters: int) -> dict:
+        labels = [f"c{k % clusters}" for k in range(30)]
+        return bootstrap_ranking(returns, dict.fromkeys("ab", svcr), dict.fromkeys("ab", labels), resamples=200,
+                                 cluster_name="case")
+
+    one = run(1)  # resampling one case only ever redraws the same pairs: no spread to read an interval from
+    assert one["clusters"] == 1 and one["note"] == "only 1 case: no interval can be drawn from one"
+    assert all(np.isnan(one["models"][m]["ci"]).all() for m in "ab")
+    assert np.isnan(one["differences"]["a - b"]["ci"]).all() and np.isnan(one["differences"]["a - b"]["share_positive"])
+    assert one["models"]["a"]["accuracy"] == run(30)["models"]["a"]["accuracy"]  # the estimate itself stands
+    few = run(4)
+    assert few["note"] == "only 4 cases: intervals from fewer than 10 are rough"
+    assert np.isfinite(few["models"]["a"]["ci"]).all()
+    assert "note" not in run(10)
+
+
 def test_cluster_weights_equal_the_same_weights_on_every_sample_of_the_cluster():
     rng = np.random.default_rng(5)
     returns, svcr = rng.normal(size=40), rng.choice([0.0, 0.1, 0.4], size=40)

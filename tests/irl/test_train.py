@@ -203,6 +203,26 @@ def run_cli(*args, **kwargs):
     return subprocess.run([sys.executable, "-m", "solonav.cli.main", *args], capture_output=True, text=True, **kwargs)
 
 
+def test_eval_irl_on_one_held_out_case_draws_no_interval(tmp_path):
+    data = make_small_dataset(tmp_path / "demos", n_train=10)  # the test split is case 5's two demonstrations
+    for name, flag in (("m", ()), ("d", ("--no-ranking",))):
+        run_cli("train", "--data", str(data), "--out", str(tmp_path / f"{name}.pt"), "--steps", "5", "--quiet",
+                *flag, check=True)
+    both = ["eval-irl", "--model", str(tmp_path / "m.pt"), "--compare", str(tmp_path / "d.pt"), "--data", str(data),
+            "--bootstrap", "50"]
+    out = run_cli(*both, "--json", check=True).stdout
+    assert "NaN" not in out  # strict JSON: an interval that cannot be drawn is null
+    result = json.loads(out)
+    assert result["bootstrap"]["clusters"] == 1
+    assert result["bootstrap"]["note"] == "only 1 case: no interval can be drawn from one"
+    assert result["ranking_accuracy_ci"] == [None, None] and 0 <= result["ranking_accuracy"] <= 1
+    (diff,) = result["differences"].values()
+    assert diff["ci"] == [None, None] and diff["share_positive"] is None
+    text = run_cli(*both, check=True).stdout
+    assert "bootstrap over 1 case:" in text and "note: only 1 case" in text and "no interval" in text
+    assert "nan" not in text
+
+
 def test_train_killed_and_resumed_from_the_command_line(tmp_path, small_dataset):
     common = ["train", "--data", str(small_dataset), "--steps", "300", "--checkpoint-every", "10", "--quiet",
               "--hidden", "8,8"]
@@ -242,6 +262,7 @@ def test_eval_irl_command(tmp_path, small_dataset):
     assert weighted / result["samples"] == pytest.approx(result["value_difference_per_spread"])
     low, high = result["ranking_accuracy_ci"]
     assert low <= result["ranking_accuracy"] <= high
+    assert result["bootstrap"]["note"] == "only 2 cases: intervals from fewer than 10 are rough"
     run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "d.pt"), "--steps", "20", "--quiet",
             "--no-ranking", check=True)
     both = json.loads(run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--compare", str(tmp_path / "d.pt"),
