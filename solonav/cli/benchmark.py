@@ -62,7 +62,9 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     log = (lambda message: print(message, file=sys.stderr)) if not args.json else (lambda message: None)
     summary = run_benchmark(config, progress=not args.quiet and not args.json and sys.stderr.isatty(), log=log)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        from solonav.utils.io import nan_to_null
+
+        print(json.dumps(nan_to_null(summary), indent=2))
         return 0
     print((out / "table2.md").read_text())
     if config.table3:

@@ -126,19 +126,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _nan_to_null(value):
-    """JSON has no NaN: an interval that cannot be drawn is written as null."""
-    if isinstance(value, float) and value != value:
-        return None
-    if isinstance(value, dict):
-        return {k: _nan_to_null(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_nan_to_null(v) for v in value]
-    return value
-
-
 def cmd_eval_irl(args: argparse.Namespace) -> int:
     from solonav.eval.ranking import SPLITS, compare_ranked, load_for_ranking, ranking_metrics
+    from solonav.utils.io import nan_to_null
 
     splits = SPLITS if args.split == "all" else (args.split,)
     names = [args.model]
@@ -165,7 +155,7 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         out["compared"] = {name: boot["models"][name] for name in args.compare}
         out["differences"] = boot["differences"]
     if args.json:
-        print(json.dumps(_nan_to_null(out), indent=2))
+        print(json.dumps(nan_to_null(out), indent=2))
         return 0
     for key, value in out.items():
         if not isinstance(value, dict | list):

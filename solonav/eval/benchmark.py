@@ -34,7 +34,7 @@ from solonav.eval.metrics import EpisodeMetrics, aggregate
 from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
 from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, run_episode, single_thread_torch
 from solonav.utils.distributed import connect_ray
-from solonav.utils.io import atomic_write_text
+from solonav.utils.io import atomic_write_text, nan_to_null
 from solonav.utils.validation import ConfigError, check_in
 
 SETTINGS = ("visible", "invisible")
@@ -290,7 +290,7 @@ def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
         summary["figure5"] = str(figure)
     if config.table3:
         summary["table3"] = write_table3(config, out, rows, log)
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps(nan_to_null(summary), indent=2) + "\n")
     return summary
 
 
@@ -454,13 +454,15 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
         md.write(f"| {label} | {_pct(figures['accuracy'])} | {_pct_interval(ci)} | {_fmt(figures['svcr'], 4)} | "
                  f"{_pct(paper.get('accuracy'))} | {_fmt(paper.get('svcr'), 4)} |\n")
     md.write(f"\nT-DIRL - DIRL: {100 * margin['value']:+.1f} points, 95 % interval "
-             f"[{100 * margin['ci'][0]:+.1f}, {100 * margin['ci'][1]:+.1f}] (paper: +21.8).\n")
+             f"{_pct_interval(margin['ci'], '+')} (paper: +21.8).\n")
+    if "note" in boot:
+        md.write(f"\nNote: {boot['note']}.\n")
     md.write("\nWith each reward at the constant level that ranks these pairs best (`solonav eval-irl --best-level`; "
              "MEDIRL never sees the level and the planner ignores it): "
              + ", ".join(f"{label} {_pct(table[label]['accuracy_best_level'])} (level "
                          f"{table[label]['reward_level']:+.2f})" for label in shipped)
              + f"; T-DIRL - DIRL {100 * margin_leveled['value']:+.1f} points, 95 % interval "
-             f"[{100 * margin_leveled['ci'][0]:+.1f}, {100 * margin_leveled['ci'][1]:+.1f}].\n")
+             f"{_pct_interval(margin_leveled['ci'], '+')}.\n")
     atomic_write_text(out / "table3.md", md.getvalue())
     buffer = io.StringIO()
     writer = csv.writer(buffer)
@@ -480,8 +482,11 @@ def _pct(value) -> str:
     return "-" if value is None else f"{100 * value:.1f}%"
 
 
-def _pct_interval(interval) -> str:
-    return "-" if interval is None else f"[{100 * interval[0]:.1f}, {100 * interval[1]:.1f}]"
+def _pct_interval(interval, sign: str = "") -> str:
+    if interval is None:
+        return "-"
+    low, high = interval
+    return "no interval" if low != low else f"[{100 * low:{sign}.1f}, {100 * high:{sign}.1f}]"
 
 
 def parse_list(name: str, text: str | Sequence[str], allowed: Iterable[str]) -> tuple[str, ...]:

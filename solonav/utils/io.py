@@ -69,3 +69,15 @@ def save_figure(fig, path: str | os.PathLike, name: str = "picture", **savefig_k
     with atomic_path(target) as tmp:
         fig.savefig(tmp, format=fmt, **savefig_kwargs)
     return target
+
+
+def nan_to_null(value):
+    """A copy of nested dicts and lists with every float NaN as None: JSON has no NaN, so a figure that could not
+    be computed (an interval from a single case) is written as ``null``."""
+    if isinstance(value, float) and value != value:
+        return None
+    if isinstance(value, dict):
+        return {k: nan_to_null(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [nan_to_null(v) for v in value]
+    return value

@@ -90,21 +90,31 @@ def test_benchmark_config_names_bad_values(tmp_path):
 
 def test_table3_ranks_fresh_test_demonstrations(tmp_path):
     summary = run_benchmark(small(tmp_path, episodes=1, methods=("solo", "solo-dirl"), settings=("visible",),
-                                  table3=True, demo_cases=1), log=lambda m: None)
+                                  table3=True, demo_cases=2), log=lambda m: None)
     table, margin = summary["table3"]["methods"], summary["table3"]["margin"]
     assert set(table) == {"SoLo T-DIRL", "SoLo DIRL", "Human"}
     assert 0.0 <= table["SoLo T-DIRL"]["accuracy"] <= 1.0 and table["SoLo T-DIRL"]["pairs"] > 0
     low, high = table["SoLo T-DIRL"]["accuracy_ci"]
     assert low <= table["SoLo T-DIRL"]["accuracy"] <= high
     assert margin["value"] == pytest.approx(table["SoLo T-DIRL"]["accuracy"] - table["SoLo DIRL"]["accuracy"])
-    assert table["Human"]["episodes"] == 8  # one test case for each of the 8 demonstrators
+    assert table["Human"]["episodes"] == 16  # two test cases for each of the 8 demonstrators
     text = (tmp_path / "bench" / "table3.md").read_text()
     assert "| SoLo T-DIRL |" in text and "60.6%" in text  # the paper's figure beside ours
     assert "T-DIRL - DIRL:" in text and "95 % interval" in text
+    assert "Note: only 2 cases: intervals from fewer than 10 are rough." in text
     # Level 0 is among the levels tried: at its best level no reward ranks worse than at its own.
     for label in ("SoLo T-DIRL", "SoLo DIRL"):
         assert table[label]["accuracy_best_level"] >= table[label]["accuracy"] - 1e-12
     assert "--best-level" in text and "level" in text
+
+
+def test_table3_writes_no_interval_where_one_case_cannot_give_one(tmp_path):
+    from solonav.eval.benchmark import _pct_interval
+    from solonav.utils.io import nan_to_null
+
+    assert _pct_interval([0.5, 0.75]) == "[50.0, 75.0]" and _pct_interval([-0.01, 0.02], "+") == "[-1.0, +2.0]"
+    assert _pct_interval([float("nan")] * 2) == "no interval" and _pct_interval(None) == "-"
+    assert nan_to_null({"ci": [float("nan"), 0.5], "n": (1, float("nan"))}) == {"ci": [None, 0.5], "n": [1, None]}
 
 
 def test_benchmark_on_a_local_ray_instance_matches_processes(tmp_path, ray_local):
