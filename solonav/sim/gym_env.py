@@ -185,7 +185,10 @@ class CrowdNavEnv(gymnasium.Env):
     def step(self, action):
         if self.scene is None:
             raise RuntimeError("CrowdNavEnv.step called before reset")
-        values = np.asarray(action, dtype=float).reshape(-1)
+        try:
+            values = np.asarray(action, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ConfigError(f"action must be 2 numbers ({self._action_names()}), got {action!r}") from None
         if values.shape != (2,):
             raise ConfigError(f"action must have 2 components ({self._action_names()}), got {action!r}")
         if not np.all(np.isfinite(values)):

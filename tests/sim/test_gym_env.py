@@ -190,6 +190,9 @@ def test_non_finite_action_is_refused(bad):
         env.step(np.array(bad))
     with pytest.raises(ConfigError, match="2 components"):
         env.step(np.zeros(3))
+    for word in ("fwd", ["fast", 0.0], {"vx": 1.0}):
+        with pytest.raises(ConfigError, match=r"action must be 2 numbers \(vx, vy\), got "):
+            env.step(word)
 
 
 def test_bad_configuration_is_refused():
