@@ -127,7 +127,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_eval_irl(args: argparse.Namespace) -> int:
-    from solonav.eval.ranking import SPLITS, compare_ranked, load_for_ranking, ranking_metrics
+    from solonav.eval.ranking import SPLITS, compare_ranked, format_interval, load_for_ranking, ranking_metrics
     from solonav.utils.io import nan_to_null
 
     splits = SPLITS if args.split == "all" else (args.split,)
@@ -174,17 +174,13 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     if "note" in boot:
         print(f"  note: {boot['note']}")
 
-    def interval(ci: list[float], sign: str = "") -> str:
-        low, high = ci
-        return "no interval" if low != low else f"[{100 * low:{sign}.1f}, {100 * high:{sign}.1f}]"
-
     for name, figures in {args.model: mine, **out.get("compared", {})}.items():
         shift = f" (level {boot['reward_levels'][name]:+.3f})" if args.best_level else ""
-        print(f"  {name}: accuracy {100 * figures['accuracy']:.1f} % {interval(figures['ci'])} "
+        print(f"  {name}: accuracy {100 * figures['accuracy']:.1f} % {format_interval(figures['ci'])} "
               f"over {figures['pairs']} pairs{shift}")
     for name, figures in out.get("differences", {}).items():
         share = figures["share_positive"]
-        print(f"  {name}: {100 * figures['value']:+.1f} points {interval(figures['ci'], '+')}"
+        print(f"  {name}: {100 * figures['value']:+.1f} points {format_interval(figures['ci'], '+')}"
               + ("" if share != share else f", positive in {100 * share:.2f} % of resamples"))
     return 0
 

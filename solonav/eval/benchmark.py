@@ -483,10 +483,9 @@ def _pct(value) -> str:
 
 
 def _pct_interval(interval, sign: str = "") -> str:
-    if interval is None:
-        return "-"
-    low, high = interval
-    return "no interval" if low != low else f"[{100 * low:{sign}.1f}, {100 * high:{sign}.1f}]"
+    from solonav.eval.ranking import format_interval
+
+    return "-" if interval is None else format_interval(interval, sign)
 
 
 def parse_list(name: str, text: str | Sequence[str], allowed: Iterable[str]) -> tuple[str, ...]:

@@ -6,6 +6,7 @@ cumulative reward along its cell path; accuracy is the fraction of correct pairs
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -196,10 +197,12 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
         boot[name] = _ratio(*_weighted_totals(correct, distinct, counts, within))
     tail = 100 * (1 - level) / 2
 
+    spread = len(ids) > 1  # resampling one cluster redraws the same pairs every time
+
     def interval(values: np.ndarray) -> list[float]:
         finite = values[np.isfinite(values)]
         return [float(np.percentile(finite, tail)), float(np.percentile(finite, 100 - tail))] \
-            if len(finite) and len(ids) > 1 else [float("nan"), float("nan")]
+            if len(finite) and spread else [float("nan"), float("nan")]
 
     out = {"clusters": len(ids), "resamples": resamples, "level": level, "seed": seed,
            "models": {n: {"accuracy": point[n], "pairs": pairs[n], "ci": interval(boot[n])} for n in names},
@@ -214,8 +217,15 @@ def bootstrap_ranking(returns: dict[str, np.ndarray], svcr: dict[str, np.ndarray
         finite = diff[np.isfinite(diff)]
         out["differences"][f"{first} - {name}"] = {
             "value": point[first] - point[name], "ci": interval(diff),
-            "share_positive": float(np.mean(finite > 0)) if len(finite) and len(ids) > 1 else float("nan")}
+            "share_positive": float(np.mean(finite > 0)) if len(finite) and spread else float("nan")}
     return out
+
+
+def format_interval(ci: Sequence[float], sign: str = "") -> str:
+    """An accuracy interval in percent, ``[low, high]`` (``sign="+"`` for differences), or "no interval" where
+    none could be drawn (NaN: a single cluster)."""
+    low, high = ci
+    return "no interval" if math.isnan(low) else f"[{100 * low:{sign}.1f}, {100 * high:{sign}.1f}]"
 
 
 CLUSTERS = ("case", "episode")
