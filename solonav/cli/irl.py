@@ -106,6 +106,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
     from solonav.irl.train import TrainConfig, data_digest, train
+    from solonav.utils.io import nan_to_null
 
     torch.set_num_threads(1)
     dataset = DemoDataset.open(args.data)
@@ -122,7 +123,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                    data_digest=data_digest(dataset.digest(), stack.spec, args.label),
                    command=command, resume=args.resume, progress=not args.quiet and sys.stderr.isatty(),
                    tensorboard=args.tensorboard)
-    print(json.dumps({"model": args.out, "ranking": config.ranking, **result.metrics}, indent=2))
+    print(json.dumps(nan_to_null({"model": args.out, "ranking": config.ranking, **result.metrics}), indent=2))
     return 0
 
 

@@ -12,7 +12,6 @@ import csv
 import hashlib
 import io
 import json
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -34,7 +33,7 @@ from solonav.irl.medirl import (
 )
 from solonav.irl.reward_net import RewardNet, RewardNetConfig
 from solonav.mdp import GridMDP
-from solonav.utils.io import atomic_path, atomic_write_text
+from solonav.utils.io import atomic_path, atomic_write_text, nan_to_null
 from solonav.utils.validation import ConfigError, check_positive
 from solonav.utils.weights import load_state_into, load_weights_file
 
@@ -230,18 +229,12 @@ def save_reward_model(path: str | Path, net: RewardNet, spec: FeatureSpec, *, co
                       metrics: dict | None = None, data_digest: str = "", command: str = "") -> None:
     """Weights and their record in one ``torch.save`` file (plain tensors and strings), plus ``<path>.json``."""
     path = Path(path)
-    record = {"format": MODEL_FORMAT, "version": MODEL_VERSION, "reward_net": net.config.to_dict(),
-              "feature_spec": spec.to_dict(), "train_config": config.to_dict() if config else None,
-              "metrics": metrics or {}, "data_digest": data_digest, "command": command}
+    record = nan_to_null({"format": MODEL_FORMAT, "version": MODEL_VERSION, "reward_net": net.config.to_dict(),
+                          "feature_spec": spec.to_dict(), "train_config": config.to_dict() if config else None,
+                          "metrics": metrics or {}, "data_digest": data_digest, "command": command})
     with atomic_path(path) as tmp:
         torch.save({"record_json": json.dumps(record, sort_keys=True), "state_dict": net.state_dict()}, tmp)
-    atomic_write_text(path.with_suffix(".json"), json.dumps(record, indent=2, sort_keys=True, default=_json_default))
-
-
-def _json_default(value):
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    return str(value)
+    atomic_write_text(path.with_suffix(".json"), json.dumps(record, indent=2, sort_keys=True, default=str))
 
 
 def load_reward_model(path: str | Path, expected: FeatureSpec | None = None) -> tuple[RewardNet, dict]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -165,6 +166,17 @@ def test_models_whose_weights_or_record_are_broken_are_refused(tmp_path):
     bad_net = dict(record, reward_net=dict(record["reward_net"], activation="sparkle"))
     with pytest.raises(ConfigError, match=r"act\.pt: invalid model record \(.*sparkle"):
         load_reward_model(saved("act.pt", record_json=json.dumps(bad_net)))
+
+
+def test_a_metric_that_cannot_be_computed_is_null_in_the_model_record(tmp_path):
+    import dataclasses
+
+    val = [dataclasses.replace(s, svcr=0.0) for s in toy_samples(5, 1)]  # no pair to rank on validation
+    result = train(toy_samples(20, 0), val, SPEC, TrainConfig(steps=3), tmp_path / "m.pt", progress=False)
+    assert math.isnan(result.metrics["val_ranking_accuracy"]) and result.metrics["val_pairs"] == 0
+    text = (tmp_path / "m.json").read_text()
+    assert "NaN" not in text and json.loads(text)["metrics"]["val_ranking_accuracy"] is None
+    assert load_reward_model(tmp_path / "m.pt")[1]["metrics"]["val_ranking_accuracy"] is None
 
 
 def test_resume_refuses_a_corrupt_checkpoint_by_name(tmp_path):
