@@ -32,6 +32,10 @@ def register(sub) -> None:
                         "case, or the first segments of two demonstrations of one case (same start, T-REX style)")
     p.add_argument("--scene-bias", action="store_true",
                    help="add a per-scene reward level from the grid-wide feature means; the planner ignores it")
+    p.add_argument("--ranking-gradient", choices=("autograd", "broadcast_down", "broadcast_up"), default="autograd",
+                   help="autograd: the ranking loss's true gradient reaches the weights (ours); broadcast_down / "
+                        "broadcast_up: the authors' code, its value added as a constant to every cell's reward "
+                        "gradient, lowering / raising every reward (for reproducing the paper's SoLo T-DIRL)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--checkpoint-every", type=int, default=250)
     p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt after an interruption")
@@ -117,7 +121,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
                          ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
                          context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
-                         checkpoint_every=args.checkpoint_every)
+                         ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every)
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     result = train(samples["train"], samples["val"], stack.spec, config, args.out,
                    data_digest=data_digest(dataset.digest(), stack.spec, args.label),

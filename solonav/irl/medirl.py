@@ -145,6 +145,26 @@ def ranking_loss(returns_i: torch.Tensor, returns_j: torch.Tensor, svcr_i: torch
     return F.softplus(worse - better).mean()
 
 
+# How the ranking loss reaches theta. "autograd": its true gradient through every return (ours). The authors'
+# code computed the loss on detached rewards and added its value, one constant, to every cell's reward gradient:
+# "broadcast_down" adds it to the loss gradient (descent lowers every reward), "broadcast_up" to the likelihood
+# gradient (every reward rises). Neither tells the network which path was the better one.
+RANKING_GRADIENTS = ("autograd", "broadcast_down", "broadcast_up")
+
+
+def t_medirl_loss(loss_medirl: torch.Tensor, loss_rank: torch.Tensor, reward: torch.Tensor, weight: float,
+                  ranking_gradient: str = "autograd") -> torch.Tensor:
+    """The T-MEDIRL loss L_MEDIRL + weight * L_rank, whose gradient carries the ranking term as
+    ``ranking_gradient`` says (the value is the same in every mode)."""
+    if ranking_gradient == "autograd":
+        return loss_medirl + weight * loss_rank
+    if ranking_gradient not in RANKING_GRADIENTS:
+        raise ConfigError(f"ranking_gradient must be one of {list(RANKING_GRADIENTS)}, got {ranking_gradient!r}")
+    sign = 1.0 if ranking_gradient == "broadcast_down" else -1.0
+    broadcast = sign * loss_rank.detach() * reward.sum() / reward.shape[0]  # d/dr = sign * L / B on every cell
+    return loss_medirl + weight * (loss_rank.detach() + broadcast - broadcast.detach())
+
+
 def pair_accuracy(returns: np.ndarray, svcr: np.ndarray, pairs: np.ndarray) -> float:
     """The paper's ranking accuracy: a pair is correct when the worse-SVCR demonstration has the lower return."""
     if len(pairs) == 0:

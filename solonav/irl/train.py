@@ -22,6 +22,7 @@ import torch
 from solonav.features.stack import FeatureSpec
 from solonav.irl.medirl import (
     PAIRINGS,
+    RANKING_GRADIENTS,
     SampleBatch,
     discounted_returns,
     distinct_pairs,
@@ -30,6 +31,7 @@ from solonav.irl.medirl import (
     path_log_likelihoods,
     ranking_loss,
     ranking_pairs,
+    t_medirl_loss,
 )
 from solonav.irl.reward_net import RewardNet, RewardNetConfig
 from solonav.mdp import GridMDP
@@ -54,6 +56,7 @@ class TrainConfig:
     context: bool = False
     scene_bias: bool = False
     pairing: str = "all"  # which training pairs to rank: all, case (same case) or start (first segments of one case)
+    ranking_gradient: str = "autograd"  # see RANKING_GRADIENTS
     seed: int = 0
     eval_every: int = 100
     checkpoint_every: int = 250
@@ -66,6 +69,9 @@ class TrainConfig:
         check_positive("train.lr", self.lr)
         check_positive("train.weight_decay", self.weight_decay, allow_zero=True)
         check_positive("train.ranking_weight", self.ranking_weight, allow_zero=True)
+        if self.ranking_gradient not in RANKING_GRADIENTS:
+            raise ConfigError(f"train.ranking_gradient must be one of {list(RANKING_GRADIENTS)}, "
+                              f"got {self.ranking_gradient!r}")
         if self.pairing not in PAIRINGS:
             raise ConfigError(f"train.pairing must be one of {list(PAIRINGS)}, got {self.pairing!r}")
         if not 0 < self.return_gamma <= 1:
@@ -162,7 +168,7 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
         returns = discounted_returns(reward, batch, config.return_gamma)
         idx = torch.from_numpy(inverse.reshape(-1, 2))
         loss_rank = ranking_loss(returns[idx[:, 0]], returns[idx[:, 1]], batch.svcr[idx[:, 0]], batch.svcr[idx[:, 1]])
-        loss = loss_medirl + weight * loss_rank
+        loss = t_medirl_loss(loss_medirl, loss_rank, reward, weight, config.ranking_gradient)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()

@@ -20,6 +20,7 @@ from solonav.irl.medirl import (
     pair_accuracy,
     path_log_likelihoods,
     ranking_loss,
+    t_medirl_loss,
     value_differences,
 )
 from solonav.mdp import GridMDP, expected_svf, path_log_likelihood, soft_value_iteration
@@ -175,3 +176,38 @@ def test_ranking_pairs_all_within_a_case_and_same_start():
     assert as_set(ranking_pairs(samples, "start")) == {(0, 2)}
     with pytest.raises(ConfigError, match="pairing"):
         ranking_pairs(samples, "scene")
+
+
+def _reward_gradient(loss_of_reward, reward: torch.Tensor) -> torch.Tensor:
+    reward = reward.clone().requires_grad_(True)
+    loss_of_reward(reward).backward()
+    return reward.grad
+
+
+@pytest.mark.parametrize("mode, sign", [("broadcast_down", 1.0), ("broadcast_up", -1.0)])
+def test_the_authors_ranking_gradient_is_one_constant_on_every_cell(mode, sign):
+    """The authors' ranking term: the loss's value broadcast to every cell, blind to which path was better;
+    ours: a gradient only on the cells of the ranked paths, of opposite signs for the better and the worse."""
+    batch = SampleBatch.from_samples([sample([7, 4, 1], svcr=0.1), sample([7, 6], svcr=0.5, seed=1)])
+    reward0 = torch.randn(2, 3, 3, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    weight = 3.0
+
+    def parts(reward):
+        loss_medirl, _ = medirl_loss(MDP, reward, batch)
+        returns = discounted_returns(reward, batch, 0.9)
+        return loss_medirl, ranking_loss(returns[:1], returns[1:], batch.svcr[:1], batch.svcr[1:])
+
+    medirl_only = _reward_gradient(lambda r: parts(r)[0], reward0)
+    theirs = _reward_gradient(lambda r: t_medirl_loss(*parts(r), r, weight, mode), reward0)
+    ours = _reward_gradient(lambda r: t_medirl_loss(*parts(r), r, weight), reward0)
+    rank_value = float(parts(reward0)[1])
+    np.testing.assert_allclose((theirs - medirl_only).numpy(), sign * weight * rank_value / 2, rtol=1e-12)
+    added = (ours - medirl_only).reshape(2, -1)
+    assert added[0, [7, 4, 1]].lt(0).all() and added[1, [7, 6]].gt(0).all()  # descent raises the better path
+    untouched = [c for c in range(9) if c not in (7, 4, 1)]
+    assert added[0, untouched].abs().max() == 0
+    for mode_ in (mode, "autograd"):  # the value itself is the same in every mode
+        assert float(t_medirl_loss(*parts(reward0), reward0, weight, mode_)) == pytest.approx(
+            float(sum(v * w for v, w in zip(parts(reward0), (1.0, weight), strict=True))))
+    with pytest.raises(ConfigError, match="ranking_gradient must be one of .* got 'detached'"):
+        t_medirl_loss(*parts(reward0), reward0, weight, "detached")

@@ -40,6 +40,19 @@ def test_ranking_beats_plain_medirl_on_a_ranked_toy_set(tmp_path):
     assert log[0].startswith("step,loss,medirl,ranking") and len(log) == 151
 
 
+@pytest.mark.parametrize("mode", ["broadcast_down", "broadcast_up"])
+def test_the_authors_ranking_gradient_does_not_learn_the_ranking(tmp_path, mode):
+    """With the ranking loss's value broadcast to every cell (the authors' code) the toy ranking stays at chance,
+    where ours reaches over 80 % (the test above)."""
+    config = dict(steps=150, pairs_per_step=16, eval_every=50, hidden=(16, 16))
+    result = train(toy_samples(120, 0), toy_samples(60, 1), SPEC, TrainConfig(ranking_gradient=mode, **config),
+                   tmp_path / "m.pt", progress=False)
+    assert 0.3 < result.metrics["val_ranking_accuracy"] < 0.65
+    assert json.loads((tmp_path / "m.json").read_text())["train_config"]["ranking_gradient"] == mode
+    with pytest.raises(ConfigError, match="train.ranking_gradient must be one of .* got 'detached'"):
+        TrainConfig(ranking_gradient="detached")
+
+
 def test_interrupted_run_resumes_to_identical_weights(tmp_path, monkeypatch):
     samples, val = toy_samples(40, 0), toy_samples(20, 1)
     config = TrainConfig(steps=60, checkpoint_every=25, eval_every=30, hidden=(8, 8))
