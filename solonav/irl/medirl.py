@@ -7,7 +7,8 @@
 - Ranking (equation 5): for a pair with SVCR_i != SVCR_j, each demonstration's return R = sum_t gamma^t r(s_t)
   along its own cell path is computed in torch from the network's rewards, and
   L = -log(exp(R_better) / (exp(R_i) + exp(R_j))) = softplus(R_worse - R_better), better = lower SVCR.
-  Its gradient reaches theta (the authors' code computed it on detached values, so it never trained anything).
+  Its gradient reaches theta. The authors' code computed it on detached values and added its value to every cell's
+  reward gradient, so it could only move the reward's level; ``t_medirl_loss`` reproduces that for comparison.
 """
 
 from __future__ import annotations
