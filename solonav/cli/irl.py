@@ -74,11 +74,19 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="results folder")
     p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="a swept setting (repeatable): ranking_weight, rows, cols, resolution, steps, lr, "
-                        "weight_decay, pairs, seed")
+                        "weight_decay, pairs, seed, context, scene_bias, pairing, label, ranking_gradient")
     p.add_argument("--steps", type=int, default=1500, help="training steps of every trial (unless swept)")
     p.add_argument("--workers", type=int, default=None, help="trial processes (default: all cores)")
     p.add_argument("--ray", default=None, metavar="ADDRESS",
                    help="run the trials with Ray Tune: 'local' or a cluster address (the [distributed] extra)")
+    p.add_argument("--closed-loop", type=int, default=0, metavar="EPISODES",
+                   help="also plan with every trial's model on the first EPISODES validation cases (robot visible) "
+                        "and report success, time, SVCR and invasion (cl_* columns): ranking accuracy alone does "
+                        "not say how a reward plans")
+    p.add_argument("--scenario", default="circle_crossing", help="scenario of the --closed-loop runs")
+    p.add_argument("--sort-by", default="val_accuracy",
+                   choices=("val_accuracy", "val_nll", "cl_success", "cl_time", "cl_svcr", "cl_invasion"),
+                   help="order of the tables, best first (cl_*: with --closed-loop)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
 
@@ -191,12 +199,15 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from solonav.eval.sweep import parse_grid, run_sweep
+    from solonav.eval.sweep import ClosedLoop, parse_grid, run_sweep
 
     grid = parse_grid(args.grid)
+    if args.closed_loop < 0:
+        raise ConfigError(f"--closed-loop must be >= 0 episodes, got {args.closed_loop}")
+    closed_loop = ClosedLoop(args.closed_loop, args.scenario) if args.closed_loop else None
     log = (lambda message: None) if args.json else (lambda message: print(message, file=sys.stderr))
     results = run_sweep(args.data, args.out, grid, base={"steps": args.steps}, ray_address=args.ray,
-                        workers=args.workers, log=log)
+                        workers=args.workers, closed_loop=closed_loop, sort_by=args.sort_by, log=log)
     if args.json:
         print(json.dumps(results, indent=2))
     else:

@@ -15,9 +15,11 @@ from __future__ import annotations
 import csv
 import io
 import itertools
+import math
 import multiprocessing as mp
 import os
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from solonav.utils.distributed import connect_ray
@@ -40,6 +42,45 @@ SWEEPABLE: dict[str, type | object] = {"ranking_weight": float, "rows": int, "co
 
 
 RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")
+# With closed_loop: the SoLo planner with the trial's model on the first validation cases of a scenario.
+CLOSED_LOOP_KEYS = ("cl_success", "cl_time", "cl_svcr", "cl_invasion")
+_CLOSED_LOOP_METRICS = {"cl_success": "success_rate", "cl_time": "nav_time", "cl_svcr": "svcr",
+                        "cl_invasion": "invasion_rate"}
+HIGHER_IS_BETTER = {"val_accuracy": True, "val_nll": False, "cl_success": True, "cl_time": False, "cl_svcr": False,
+                    "cl_invasion": False}
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """Score each trial's model by planning with it: ``episodes`` validation cases of ``scenario`` (robot visible,
+    as the demonstrations are recorded), in the trial's own process."""
+
+    episodes: int
+    scenario: str = "circle_crossing"
+
+    def __post_init__(self) -> None:
+        from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
+
+        if not isinstance(self.episodes, int) or self.episodes < 1:
+            raise ConfigError(f"closed_loop.episodes must be a positive integer, got {self.episodes!r}")
+        _load_extra_scenarios()
+        if self.scenario not in SCENARIOS:
+            raise ConfigError(f"closed_loop.scenario must be one of {sorted(SCENARIOS)}, got {self.scenario!r}")
+
+    def score(self, model: str | Path) -> dict:
+        import dataclasses
+
+        from solonav.demos.collect import default_world_config
+        from solonav.eval.metrics import aggregate
+        from solonav.eval.runner import EpisodeSpec, run_episodes
+        from solonav.policies import policy_factory
+
+        config = default_world_config(self.scenario)  # the world `solonav demos collect` records in
+        config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=True))
+        specs = [EpisodeSpec(self.scenario, "val", i) for i in range(self.episodes)]
+        summary = aggregate([r.metrics for r in run_episodes(policy_factory("solo", model=str(model)), specs, config,
+                                                             workers=1)])
+        return {key: summary[name] for key, name in _CLOSED_LOOP_METRICS.items()}
 
 
 def parse_grid(items: Sequence[str]) -> dict[str, list]:
@@ -68,8 +109,10 @@ def trial_name(params: Mapping) -> str:
     return text.replace(".", "p")
 
 
-def run_trial(params: dict, data: str, out: str, base: Mapping | None = None) -> dict:
-    """Train one model with ``base`` settings overridden by ``params``; its validation metrics and model path."""
+def run_trial(params: dict, data: str, out: str, base: Mapping | None = None,
+              closed_loop: ClosedLoop | None = None) -> dict:
+    """Train one model with ``base`` settings overridden by ``params``; its validation metrics and model path
+    (and, with ``closed_loop``, how the planner does with it)."""
     import torch
 
     from solonav.demos.recording import DemoDataset
@@ -96,9 +139,12 @@ def run_trial(params: dict, data: str, out: str, base: Mapping | None = None) ->
                    data_digest=data_digest(dataset.digest(), stack.spec, label),
                    command=f"solonav sweep (trial {trial_name(params)})", progress=False)
     metrics = result.metrics
-    return {**params, "val_accuracy": metrics["val_ranking_accuracy"], "val_nll": metrics["val_nll_per_move"],
-            "val_pairs": metrics["val_pairs"], "seconds": round(metrics["train_seconds_this_run"], 2),
-            "model": str(path)}
+    row = {**params, "val_accuracy": metrics["val_ranking_accuracy"], "val_nll": metrics["val_nll_per_move"],
+           "val_pairs": metrics["val_pairs"], "seconds": round(metrics["train_seconds_this_run"], 2),
+           "model": str(path)}
+    if closed_loop is not None:
+        row.update(closed_loop.score(path))
+    return row
 
 
 def _trial_star(args: tuple) -> dict:
@@ -106,39 +152,46 @@ def _trial_star(args: tuple) -> dict:
 
 
 def run_sweep(data: str | Path, out: str | Path, grid: Mapping[str, Sequence], *, base: Mapping | None = None,
-              ray_address: str | None = None, workers: int | None = None,
-              log: Callable[[str], None] = print) -> list[dict]:
-    """Every combination of ``grid``; results sorted best first (validation accuracy), written to ``out``."""
+              ray_address: str | None = None, workers: int | None = None, closed_loop: ClosedLoop | None = None,
+              sort_by: str = "val_accuracy", log: Callable[[str], None] = print) -> list[dict]:
+    """Every combination of ``grid``; results sorted best first by ``sort_by`` (validation accuracy by default;
+    with ``closed_loop`` also a closed-loop figure), written to ``out``."""
     data, out = str(Path(data).resolve()), Path(out).resolve()
     if not (Path(data) / "manifest.json").is_file():
         raise ConfigError(f"--data: {data} is not a demonstration dataset (no manifest.json)")
+    sortable = [k for k in HIGHER_IS_BETTER if closed_loop is not None or not k.startswith("cl_")]
+    if sort_by not in sortable:
+        raise ConfigError(f"sort_by must be one of {sortable}{'' if closed_loop else ' (cl_*: with closed_loop)'}, "
+                          f"got {sort_by!r}")
     names = sorted(grid)
     combos = [dict(zip(names, values, strict=True)) for values in itertools.product(*(grid[n] for n in names))]
     log(f"sweep: {len(combos)} trials over {', '.join(names)}")
     if ray_address:
-        results = _ray_sweep(combos, data, str(out), base, ray_address)
+        results = _ray_sweep(combos, data, str(out), base, ray_address, closed_loop)
     else:
         workers = min(len(combos), workers or os.cpu_count() or 1)
-        jobs = [(c, data, str(out), dict(base or {})) for c in combos]
+        jobs = [(c, data, str(out), dict(base or {}), closed_loop) for c in combos]
         if workers <= 1:
             results = [_trial_star(j) for j in jobs]
         else:
             ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
             with ctx.Pool(workers) as pool:
                 results = pool.map(_trial_star, jobs)
-    results.sort(key=lambda r: -(r["val_accuracy"] or 0.0))
-    write_sweep_tables(results, names, out)
+    sign = -1.0 if HIGHER_IS_BETTER[sort_by] else 1.0
+    results.sort(key=lambda r: math.inf if r[sort_by] is None or math.isnan(r[sort_by]) else sign * r[sort_by])
+    write_sweep_tables(results, names, out, closed_loop=closed_loop is not None, sort_by=sort_by)
     return results
 
 
-def _ray_sweep(combos: list[dict], data: str, out: str, base: Mapping | None, address: str) -> list[dict]:
+def _ray_sweep(combos: list[dict], data: str, out: str, base: Mapping | None, address: str,
+               closed_loop: ClosedLoop | None = None) -> list[dict]:
     connect_ray(address, tune=True)
     from ray import tune
 
     keys = sorted(combos[0])
 
     def trainable(config: dict) -> None:
-        tune.report(run_trial({k: config[k] for k in keys}, data, out, base))
+        tune.report(run_trial({k: config[k] for k in keys}, data, out, base, closed_loop))
 
     space = {k: tune.grid_search(sorted({c[k] for c in combos})) for k in keys}
     tuner = tune.Tuner(
@@ -151,12 +204,13 @@ def _ray_sweep(combos: list[dict], data: str, out: str, base: Mapping | None, ad
         if result.error:
             raise ConfigError(f"a sweep trial failed: {result.error}")
         metrics = result.metrics
-        results.append({k: metrics[k] for k in (*keys, *RESULT_KEYS)})
+        results.append({k: metrics[k] for k in (*keys, *RESULT_KEYS, *(CLOSED_LOOP_KEYS if closed_loop else ()))})
     return results
 
 
-def write_sweep_tables(results: list[dict], names: Sequence[str], out: Path) -> None:
-    columns = [*names, *RESULT_KEYS]
+def write_sweep_tables(results: list[dict], names: Sequence[str], out: Path, *, closed_loop: bool = False,
+                       sort_by: str = "val_accuracy") -> None:
+    columns = [*names, *RESULT_KEYS[:-1], *(CLOSED_LOOP_KEYS if closed_loop else ()), RESULT_KEYS[-1]]
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=columns, extrasaction="ignore")
     writer.writeheader()
@@ -165,7 +219,8 @@ def write_sweep_tables(results: list[dict], names: Sequence[str], out: Path) -> 
     md = ["| " + " | ".join(columns[:-1]) + " |", "|" + "---|" * (len(columns) - 1)]
     for r in results:
         md.append("| " + " | ".join(_cell(r.get(c)) for c in columns[:-1]) + " |")
-    atomic_write_text(out / "sweep.md", "# T-MEDIRL sweep (validation pairs; best first)\n\n" + "\n".join(md) + "\n")
+    scored = "validation pairs" + (", closed loop on validation cases" if closed_loop else "")
+    atomic_write_text(out / "sweep.md", f"# T-MEDIRL sweep ({scored}; best {sort_by} first)\n\n" + "\n".join(md) + "\n")
 
 
 def _cell(value) -> str:

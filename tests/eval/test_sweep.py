@@ -8,7 +8,7 @@ import os
 import pytest
 
 from solonav.cli.main import main
-from solonav.eval.sweep import parse_grid, run_sweep
+from solonav.eval.sweep import ClosedLoop, parse_grid, run_sweep
 from solonav.utils.validation import ConfigError
 from tests.irl.test_train import make_small_dataset
 
@@ -55,10 +55,14 @@ def test_sweep_refuses_a_folder_that_is_no_dataset(tmp_path):
 
 def test_sweep_with_ray_tune_matches_processes(tmp_path, dataset, ray_local):
     grid = {"ranking_weight": [0.0, 50.0]}
-    local = run_sweep(dataset, tmp_path / "local", grid, base={"steps": 30}, workers=1, log=lambda m: None)
-    tuned = run_sweep(dataset, tmp_path / "tune", grid, base={"steps": 30}, ray_address="local", log=lambda m: None)
+    closed_loop = ClosedLoop(1)
+    local = run_sweep(dataset, tmp_path / "local", grid, base={"steps": 30}, workers=1, closed_loop=closed_loop,
+                      log=lambda m: None)
+    tuned = run_sweep(dataset, tmp_path / "tune", grid, base={"steps": 30}, ray_address="local",
+                      closed_loop=closed_loop, log=lambda m: None)
     key = lambda r: r["ranking_weight"]  # noqa: E731
-    assert [r["val_accuracy"] for r in sorted(tuned, key=key)] == [r["val_accuracy"] for r in sorted(local, key=key)]
+    for column in ("val_accuracy", "cl_time", "cl_svcr"):
+        assert [r[column] for r in sorted(tuned, key=key)] == [r[column] for r in sorted(local, key=key)]
     assert all(os.path.isfile(r["model"]) for r in tuned)
 
 
@@ -73,3 +77,31 @@ def test_sweep_over_the_label(tmp_path, dataset):
     with pytest.raises(ConfigError, match="cannot be replayed"):
         run_sweep(dataset, tmp_path / "none", {"label": ["operator"]}, base={"steps": 5}, workers=1,
                   log=lambda m: None)
+
+
+def test_sweep_scores_each_trial_in_closed_loop_like_the_eval_command(tmp_path, dataset, capsys):
+    grid = {"ranking_weight": [0.0, 50.0]}
+    results = run_sweep(dataset, tmp_path / "sweep", grid, base={"steps": 20}, workers=2,
+                        closed_loop=ClosedLoop(2), sort_by="cl_svcr", log=lambda m: None)
+    assert [r["cl_svcr"] for r in results] == sorted(r["cl_svcr"] for r in results)
+    header = (tmp_path / "sweep" / "sweep.csv").read_text().splitlines()[0]
+    assert header.endswith("cl_success,cl_time,cl_svcr,cl_invasion,model")
+    assert "best cl_svcr first" in (tmp_path / "sweep" / "sweep.md").read_text()
+    for trial in results:
+        assert main(["eval", "--policy", "solo", "--model", trial["model"], "--split", "val", "--episodes", "2",
+                     "--visible", "--json"]) == 0
+        direct = json.loads(capsys.readouterr().out)
+        assert (trial["cl_success"], trial["cl_time"], trial["cl_svcr"], trial["cl_invasion"]) == pytest.approx(
+            (direct["success_rate"], direct["nav_time"], direct["svcr"], direct["invasion_rate"]), abs=1e-12)
+
+
+def test_sweep_refuses_a_closed_loop_order_without_closed_loop_and_bad_closed_loops(tmp_path, dataset, capsys):
+    with pytest.raises(ConfigError, match=r"sort_by must be one of .*\(cl_\*: with closed_loop\), got 'cl_svcr'"):
+        run_sweep(dataset, tmp_path / "s", {"steps": [5]}, sort_by="cl_svcr", log=lambda m: None)
+    with pytest.raises(ConfigError, match="closed_loop.episodes must be a positive integer, got 0"):
+        ClosedLoop(0)
+    with pytest.raises(ConfigError, match="closed_loop.scenario must be one of .* got 'moon'"):
+        ClosedLoop(2, "moon")
+    assert main(["sweep", "--data", str(dataset), "--out", str(tmp_path / "c"), "--grid", "steps=5",
+                 "--closed-loop", "-1"]) == 2
+    assert "--closed-loop must be >= 0 episodes, got -1" in capsys.readouterr().err
