@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import subprocess
@@ -10,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from solonav.cli.main import main
+from solonav.cli.main import _add_episode_args, _world_config, main
+from solonav.utils.validation import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {"success_rate", "collision_rate", "timeout_rate", "nav_time", "path_length", "discomfort_freq",
@@ -138,3 +140,22 @@ def test_benchmark_command_prints_the_tables(tmp_path, capsys):
 def test_sweep_command_needs_a_grid(tmp_path, capsys):
     assert main(["sweep", "--data", str(tmp_path), "--out", str(tmp_path / "s")]) == 2
     assert "--grid NAME=V1,V2" in capsys.readouterr().err
+
+
+def test_every_command_gives_a_scenario_its_world_unless_told_otherwise(tmp_path):
+    def world(*extra: str, scenario: str = "hall"):
+        parser = argparse.ArgumentParser()
+        _add_episode_args(parser, episodes=1)
+        return _world_config(parser.parse_args(["--scenario", scenario, *extra]))
+
+    assert world().time_limit == 55.0 and world().humans.policy == "social_force"
+    assert world(scenario="circle_crossing").time_limit == 25.0
+    assert world("--time-limit", "30").time_limit == 30.0
+    assert world("--human-policy", "orca").humans.policy == "orca"
+    path = tmp_path / "world.yaml"
+    path.write_text("time_limit: 40.0\n")
+    assert world("--config", str(path)).time_limit == 40.0  # the file's own limit stands
+    path.write_text("time_step: 0.125\n")
+    assert world("--config", str(path)).time_limit == 55.0
+    with pytest.raises(ConfigError, match="world.time_limit"):
+        world("--time-limit", "-3")

@@ -37,18 +37,10 @@ def _world(args: argparse.Namespace):
     """The WorldConfig of the main command line's options, with the robot visible unless --invisible, and a time
     limit from --time-limit, the config file, or long enough for the scenario's crossing."""
     from solonav.cli.main import _world_config
-    from solonav.demos.collect import scene_time_limit
-    from solonav.sim.scenarios import make_scene
 
     ns = argparse.Namespace(**vars(args))
     ns.visible = not args.invisible
-    config = _world_config(ns)
-    if args.time_limit is not None:
-        config = dataclasses.replace(config, time_limit=args.time_limit)
-    elif not args.config:
-        scene = make_scene(args.scenario, "test", 0)
-        config = dataclasses.replace(config, time_limit=scene_time_limit(scene, config))
-    return config
+    return _world_config(ns)
 
 
 def _parse_overrides(items: list[str] | None) -> dict:

@@ -17,13 +17,14 @@ SPLITS = ("val", "test", "train")
 
 
 def _world_config(args: argparse.Namespace):
-    """A WorldConfig from --config (YAML) and the command-line overrides."""
+    """A WorldConfig from --config (YAML) and the command-line overrides, as the scenario needs it: its crowd model
+    (unless --human-policy) and, unless --time-limit or the config file sets one, a time limit long enough for its
+    crossing (the 20 m hall gets 55 s)."""
     from solonav.sim.robot import RobotConfig
-    from solonav.sim.scenarios import scenario_human_policy
-    from solonav.sim.world import WorldConfig
+    from solonav.sim.world import WorldConfig, scenario_world_config
     from solonav.utils.validation import config_from_dict
 
-    config = WorldConfig()
+    config, data = WorldConfig(), {}
     if getattr(args, "config", None):
         import yaml
 
@@ -42,12 +43,11 @@ def _world_config(args: argparse.Namespace):
         robot = RobotConfig.fetch(robot.visible)
     if args.visible:
         robot = dataclasses.replace(robot, visible=True)
-    humans = config.humans
-    human_policy = args.human_policy or scenario_human_policy(args.scenario)
-    if human_policy:
-        humans = dataclasses.replace(humans, policy=human_policy,
-                                     new_goal_on_arrival=humans.new_goal_on_arrival or human_policy == "social_force")
-    return dataclasses.replace(config, robot=robot, humans=humans)
+    time_limit = getattr(args, "time_limit", None)
+    config = scenario_world_config(args.scenario, dataclasses.replace(config, robot=robot),
+                                   time_limit=time_limit is None and "time_limit" not in data,
+                                   human_policy=args.human_policy)
+    return config if time_limit is None else dataclasses.replace(config, time_limit=time_limit)
 
 
 VALUE_POLICIES = ("crowdnav-rl", "sarl", "lstm-rl", "cadrl")
@@ -103,6 +103,8 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
     p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
     p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
+    p.add_argument("--time-limit", type=float, default=None,
+                   help="episode time limit (s); default CrowdNav's 25 s, longer for long crossings (the hall: 55 s)")
 
 
 def cmd_eval(args: argparse.Namespace) -> int:

@@ -34,7 +34,7 @@ from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, re
 from solonav.demos.samples import episode_case, time_step
 from solonav.irl.svcr import SVCRConfig, sudden_by_frame
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
-from solonav.sim.world import World, WorldConfig
+from solonav.sim.world import World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in
 
 SUDDEN_CHANGE = 0.5  # m/s within one step: a person's sudden velocity change (the summary's simple proxy)
@@ -46,23 +46,9 @@ def episode_id(demonstrator: str, scenario: str, split: str, index: int) -> str:
     return f"{demonstrator}-{scenario}-{split}-{int(index):05d}"
 
 
-def scene_time_limit(scene, config: WorldConfig) -> float:
-    """CrowdNav's time limit, or for a longer crossing (the 20 m hall) enough time to cross it slowly: at least
-    ``2.5 x`` the straight-line travel time at ``v_pref`` plus 5 s."""
-    distance = float(np.linalg.norm(np.asarray(scene.robot_goal) - np.asarray(scene.robot_start)))
-    return max(config.time_limit, 2.5 * distance / config.robot.v_pref + 5.0)
-
-
 def default_world_config(scenario: str) -> WorldConfig:
-    """CrowdNav's world, with the crowd model a scenario asks for (``extras["human_policy"]``, e.g. the hall)
-    and a time limit long enough for its crossing (:func:`scene_time_limit`)."""
-    scene = make_scene(scenario, "test", 0)
-    policy = scene.human_policy
-    config = WorldConfig()
-    if policy:
-        config = dataclasses.replace(config, humans=dataclasses.replace(
-            config.humans, policy=policy, new_goal_on_arrival=policy == "social_force"))
-    return dataclasses.replace(config, time_limit=scene_time_limit(scene, config))
+    """The world demonstrations of ``scenario`` are recorded in (:func:`solonav.sim.world.scenario_world_config`)."""
+    return scenario_world_config(scenario)
 
 
 @dataclass(frozen=True)

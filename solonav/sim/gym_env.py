@@ -44,7 +44,7 @@ from gymnasium import spaces
 
 from solonav.sim.robot import ActionVW, ActionXY
 from solonav.sim.scenarios import SCENARIOS, SPLIT_SIZES, Scene, _load_extra_scenarios, make_scene
-from solonav.sim.world import Event, Observation, StepResult, World, WorldConfig
+from solonav.sim.world import Event, Observation, StepResult, World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in
 
 OBSERVATION_MODES = ("state", "lidar")
@@ -101,7 +101,7 @@ class CrowdNavEnv(gymnasium.Env):
             raise ConfigError(f"max_humans must be a positive integer, got {max_humans!r}")
         if (len(render_size) != 2 or not all(isinstance(v, int) and v >= 16 for v in render_size)):
             raise ConfigError(f"render_size must be (width, height) in pixels (>= 16 each), got {render_size!r}")
-        config = world_config or WorldConfig()
+        config = world_config or scenario_world_config(scenario)  # the hall: social force, 55 s
         if kinematics is not None:
             config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, kinematics=kinematics))
         self.scenario = scenario

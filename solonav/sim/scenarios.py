@@ -219,11 +219,6 @@ def make_scene(name: str, split: str = "test", index: int = 0, **options) -> Sce
     return SCENARIOS[name](case_seed(split, index), **options)
 
 
-def scenario_human_policy(name: str) -> str | None:
-    """The crowd model a scenario asks for (``Scene.extras["human_policy"]``, e.g. social force in the hall)."""
-    return make_scene(name, "test", 0).human_policy
-
-
 def _load_extra_scenarios() -> None:
     # Scenes with obstacles and social-force crowds live in their own module; importing it registers them.
     import solonav.sim.scenes  # noqa: F401
@@ -242,6 +237,5 @@ __all__ = [
     "circle_crossing",
     "make_scene",
     "register_scenario",
-    "scenario_human_policy",
     "square_crossing",
 ]

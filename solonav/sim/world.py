@@ -15,6 +15,7 @@ One :meth:`World.step` follows CrowdNav's ``CrowdSim.step``:
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass, field
@@ -35,7 +36,7 @@ from solonav.sim.robot import (
     apply_command,
     validate_command,
 )
-from solonav.sim.scenarios import Scene
+from solonav.sim.scenarios import Scene, make_scene
 from solonav.sim.sensors import Lidar, LidarConfig, LidarScan, PeopleTracker, PeopleTracks, TrackerConfig
 from solonav.sim.social_force import SocialForceParams
 from solonav.utils.validation import ConfigError, check_in, check_positive
@@ -343,5 +344,30 @@ class World:
         )
 
 
+def scene_time_limit(scene: Scene, config: WorldConfig) -> float:
+    """CrowdNav's time limit, or for a longer crossing (the 20 m hall) enough time to cross it slowly: at least
+    ``2.5 x`` the straight-line travel time at ``v_pref`` plus 5 s."""
+    distance = float(np.linalg.norm(np.asarray(scene.robot_goal) - np.asarray(scene.robot_start)))
+    return max(config.time_limit, 2.5 * distance / config.robot.v_pref + 5.0)
+
+
+def scenario_world_config(scenario: str, config: WorldConfig | None = None, *, time_limit: bool = True,
+                          human_policy: str | None = None) -> WorldConfig:
+    """``config`` (CrowdNav's world by default) as ``scenario`` needs it: the crowd model the scene asks for
+    (``human_policy`` overrides it; social force, e.g. the hall, keeps people walking to new goals) and, with
+    ``time_limit``, a time limit long enough for its crossing (:func:`scene_time_limit`). Every command and the
+    Gymnasium environment build their world through this, so an episode of a scenario is the same everywhere."""
+    config = config or WorldConfig()
+    scene = make_scene(scenario, "test", 0)
+    policy = human_policy or scene.human_policy
+    if policy:
+        humans = config.humans
+        config = dataclasses.replace(config, humans=dataclasses.replace(
+            humans, policy=policy, new_goal_on_arrival=humans.new_goal_on_arrival or policy == "social_force"))
+    if time_limit:
+        config = dataclasses.replace(config, time_limit=scene_time_limit(scene, config))
+    return config
+
+
 __all__ = ["ActionVW", "ActionXY", "EpisodeInfo", "Event", "HumanConfig", "Observation", "StepResult", "Trajectory",
-           "World", "WorldConfig"]
+           "World", "WorldConfig", "scenario_world_config", "scene_time_limit"]

@@ -231,3 +231,9 @@ def test_render_without_people():
 
 def test_module_registers_on_import():
     assert set(gym_env.ENV_IDS) <= set(gymnasium.registry)
+
+
+def test_the_hall_env_has_the_halls_crowd_and_time_limit():
+    env = CrowdNavEnv(scenario="hall", observation="lidar")
+    assert env.world.config.humans.policy == "social_force" and env.world.config.time_limit == 55.0
+    assert CrowdNavEnv(world_config=WorldConfig(time_limit=5.0)).world.config.time_limit == 5.0

@@ -10,7 +10,7 @@ import pytest
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
 from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
 from solonav.sim.scenarios import Scene, make_scene
-from solonav.sim.world import Event, World, WorldConfig
+from solonav.sim.world import Event, World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError
 
 
@@ -208,3 +208,17 @@ def test_peeking_at_the_humans_changes_nothing(crowd):
 
     a, b = run(False), run(True)
     np.testing.assert_array_equal(a.human_pos, b.human_pos)
+
+
+def test_scenario_world_config_gives_each_scene_its_crowd_and_enough_time():
+    assert scenario_world_config("circle_crossing") == WorldConfig()  # CrowdNav's world, 25 s for an 8 m crossing
+    hall = scenario_world_config("hall")
+    # The hall's 20 m crossing: 2.5 x 20 m / 1 m/s + 5 s; its PedSim-like crowd keeps walking to new goals.
+    assert hall.time_limit == pytest.approx(55.0)
+    assert (hall.humans.policy, hall.humans.new_goal_on_arrival) == ("social_force", True)
+    assert scenario_world_config("hall", time_limit=False).time_limit == WorldConfig().time_limit
+    assert scenario_world_config("hall", human_policy="orca").humans.policy == "orca"
+    slow = WorldConfig(robot=RobotConfig(v_pref=0.5))
+    assert scenario_world_config("hall", slow).time_limit == pytest.approx(105.0)
+    with pytest.raises(ConfigError, match="scenario"):
+        scenario_world_config("moon")
