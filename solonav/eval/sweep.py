@@ -70,12 +70,12 @@ class ClosedLoop:
     def score(self, model: str | Path) -> dict:
         import dataclasses
 
-        from solonav.demos.collect import default_world_config
         from solonav.eval.metrics import aggregate
         from solonav.eval.runner import EpisodeSpec, run_episodes
         from solonav.policies import policy_factory
+        from solonav.sim.world import scenario_world_config
 
-        config = default_world_config(self.scenario)  # the world `solonav demos collect` records in
+        config = scenario_world_config(self.scenario)  # the world `solonav demos collect` records in
         config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=True))
         specs = [EpisodeSpec(self.scenario, "val", i) for i in range(self.episodes)]
         summary = aggregate([r.metrics for r in run_episodes(policy_factory("solo", model=str(model)), specs, config,
