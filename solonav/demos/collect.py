@@ -46,11 +46,6 @@ def episode_id(demonstrator: str, scenario: str, split: str, index: int) -> str:
     return f"{demonstrator}-{scenario}-{split}-{int(index):05d}"
 
 
-def default_world_config(scenario: str) -> WorldConfig:
-    """The world demonstrations of ``scenario`` are recorded in (:func:`solonav.sim.world.scenario_world_config`)."""
-    return scenario_world_config(scenario)
-
-
 @dataclass(frozen=True)
 class _Job:
     demonstrator: str
@@ -120,7 +115,7 @@ def collect(demonstrator: str, scenario: str, episodes: int, out: str | Path, *,
     overrides = tuple(sorted((overrides or {}).items()))
     make_demonstrator(demonstrator, seed, **dict(overrides))  # refuses bad parameters before any work
     make_scene(scenario, split, start, **dict(options))  # refuses an unknown scenario or option up front
-    config = world_config if world_config is not None else default_world_config(scenario)
+    config = world_config if world_config is not None else scenario_world_config(scenario)
     if not isinstance(config, WorldConfig):
         raise ConfigError(f"world_config must be a WorldConfig, got {type(config).__name__}")
     config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=visible))
@@ -254,5 +249,5 @@ def dataset_info(root: str | Path, *, stats: bool = True, robot_caused: bool = F
     return info
 
 
-__all__ = ["collect", "dataset_info", "default_world_config", "episode_id", "episode_stats",
+__all__ = ["collect", "dataset_info", "episode_id", "episode_stats",
            "robot_caused_changes", "run_case", "summarize"]
