@@ -6,6 +6,9 @@
 # crowd, groups, a queue, pillars and tables). CLOSED_LOOP_EPISODES (default 100; 0 skips): both rewards then drive
 # the SoLo planner on that many CrowdNav test cases of the scenario (never trained on), robot visible, for Table
 # III's other column, the SVCR of the planner's own runs.
+# Environment: TRAIN_ARGS, extra `solonav train` options for both models (e.g. "--rows 9 --resolution 0.3333333
+# --lr 0.0001", the setting chosen on validation in docs/irl.md); HELD_OUT, a dataset recorded on cases never
+# trained on (scripts/collect_test_demos.sh), also ranked whole by both models.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/irl}
@@ -14,8 +17,9 @@ scenario=${3:-circle_crossing}
 closed_loop=${4:-100}
 bin=${SOLONAV:-.venv/bin/solonav}
 bash scripts/collect_demos.sh "$out" "$episodes" "$scenario" train
-"$bin" train --data "$out/demos" --out "$out/tdirl.pt" --quiet
-"$bin" train --data "$out/demos" --out "$out/dirl.pt" --no-ranking --quiet
+read -r -a train_args <<< "${TRAIN_ARGS:-}"
+"$bin" train --data "$out/demos" --out "$out/tdirl.pt" --quiet ${train_args[@]+"${train_args[@]}"}
+"$bin" train --data "$out/demos" --out "$out/dirl.pt" --no-ranking --quiet ${train_args[@]+"${train_args[@]}"}
 echo "SoLo T-DIRL (held-out test pairs):"
 "$bin" eval-irl --model "$out/tdirl.pt" --data "$out/demos" --split test --json
 echo "SoLo DIRL (held-out test pairs):"
@@ -24,6 +28,12 @@ echo "T-DIRL against DIRL (95 % intervals from a paired bootstrap over the test 
 "$bin" eval-irl --model "$out/tdirl.pt" --compare "$out/dirl.pt" --data "$out/demos" --split test
 echo "The same, each reward at the constant level that ranks these pairs best (MEDIRL never sees the level):"
 "$bin" eval-irl --model "$out/tdirl.pt" --compare "$out/dirl.pt" --data "$out/demos" --split test --best-level | tail -3
+if [ -n "${HELD_OUT:-}" ]; then
+  echo "T-DIRL against DIRL on every demonstration of $HELD_OUT (held out), at their own and their best levels:"
+  "$bin" eval-irl --model "$out/tdirl.pt" --compare "$out/dirl.pt" --data "$HELD_OUT" --split all | tail -3
+  "$bin" eval-irl --model "$out/tdirl.pt" --compare "$out/dirl.pt" --data "$HELD_OUT" --split all --best-level \
+    | tail -3
+fi
 if [ "$closed_loop" -gt 0 ]; then
   for model in tdirl dirl; do
     echo "SoLo planner with $model.pt on $closed_loop visible $scenario test cases:"
