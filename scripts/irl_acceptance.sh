@@ -4,6 +4,7 @@
 # paper's 3 m map with lr 1e-4, ranked on the pipeline's own test cases and on 1600 demonstrations of 200 CrowdNav
 # test cases that no model trained on, then both planners. About 3 minutes on 2 cores.
 #   bash scripts/irl_acceptance.sh [OUT_DIR] [TRAINING_CASES] [HELD_OUT_CASES]
+# Uses .venv/bin/solonav (either README install), or the solonav that SOLONAV names.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/acceptance}
