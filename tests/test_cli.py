@@ -159,3 +159,19 @@ def test_every_command_gives_a_scenario_its_world_unless_told_otherwise(tmp_path
     assert world("--config", str(path)).time_limit == 55.0
     with pytest.raises(ConfigError, match="world.time_limit"):
         world("--time-limit", "-3")
+
+
+def test_cli_choices_match_the_library_constants():
+    """The parser lists some choices literally (so --help needs no torch); they must not drift from the code."""
+    from solonav.eval.sweep import HIGHER_IS_BETTER
+    from solonav.irl.medirl import PAIRINGS, RANKING_GRADIENTS
+
+    def choices(command: str, option: str) -> tuple:
+        from solonav.cli.main import build_parser
+
+        sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+        return tuple(next(a for a in sub.choices[command]._actions if option in a.option_strings).choices)
+
+    assert choices("train", "--ranking-gradient") == RANKING_GRADIENTS
+    assert choices("train", "--pairing") == choices("eval-irl", "--pairing") == PAIRINGS
+    assert choices("sweep", "--sort-by") == tuple(HIGHER_IS_BETTER)

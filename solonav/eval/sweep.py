@@ -24,7 +24,7 @@ from pathlib import Path
 
 from solonav.utils.distributed import connect_ray
 from solonav.utils.io import atomic_write_text
-from solonav.utils.validation import ConfigError
+from solonav.utils.validation import ConfigError, check_in
 
 
 def _bool(text: str) -> bool:
@@ -64,8 +64,7 @@ class ClosedLoop:
         if not isinstance(self.episodes, int) or self.episodes < 1:
             raise ConfigError(f"closed_loop.episodes must be a positive integer, got {self.episodes!r}")
         _load_extra_scenarios()
-        if self.scenario not in SCENARIOS:
-            raise ConfigError(f"closed_loop.scenario must be one of {sorted(SCENARIOS)}, got {self.scenario!r}")
+        check_in("closed_loop.scenario", self.scenario, sorted(SCENARIOS))
 
     def score(self, model: str | Path) -> dict:
         import dataclasses

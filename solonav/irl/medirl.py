@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from solonav.mdp import GridMDP, soft_value_iteration
-from solonav.utils.validation import ConfigError
+from solonav.utils.validation import ConfigError, check_in
 
 
 @dataclass
@@ -159,8 +159,7 @@ def t_medirl_loss(loss_medirl: torch.Tensor, loss_rank: torch.Tensor, reward: to
     ``ranking_gradient`` says (the value is the same in every mode)."""
     if ranking_gradient == "autograd":
         return loss_medirl + weight * loss_rank
-    if ranking_gradient not in RANKING_GRADIENTS:
-        raise ConfigError(f"ranking_gradient must be one of {list(RANKING_GRADIENTS)}, got {ranking_gradient!r}")
+    check_in("ranking_gradient", ranking_gradient, RANKING_GRADIENTS)
     sign = 1.0 if ranking_gradient == "broadcast_down" else -1.0
     broadcast = sign * loss_rank.detach() * reward.sum() / reward.shape[0]  # d/dr = sign * L / B on every cell
     return loss_medirl + weight * (loss_rank.detach() + broadcast - broadcast.detach())

@@ -36,7 +36,7 @@ from solonav.irl.medirl import (
 from solonav.irl.reward_net import RewardNet, RewardNetConfig
 from solonav.mdp import GridMDP
 from solonav.utils.io import atomic_path, atomic_write_text, nan_to_null
-from solonav.utils.validation import ConfigError, check_positive
+from solonav.utils.validation import ConfigError, check_in, check_positive
 from solonav.utils.weights import load_state_into, load_weights_file
 
 MODEL_FORMAT = "solonav-reward-model"
@@ -69,9 +69,7 @@ class TrainConfig:
         check_positive("train.lr", self.lr)
         check_positive("train.weight_decay", self.weight_decay, allow_zero=True)
         check_positive("train.ranking_weight", self.ranking_weight, allow_zero=True)
-        if self.ranking_gradient not in RANKING_GRADIENTS:
-            raise ConfigError(f"train.ranking_gradient must be one of {list(RANKING_GRADIENTS)}, "
-                              f"got {self.ranking_gradient!r}")
+        check_in("train.ranking_gradient", self.ranking_gradient, RANKING_GRADIENTS)
         if self.pairing not in PAIRINGS:
             raise ConfigError(f"train.pairing must be one of {list(PAIRINGS)}, got {self.pairing!r}")
         if not 0 < self.return_gamma <= 1:
