@@ -37,7 +37,10 @@ def _world_config(args: argparse.Namespace):
             raise ConfigError(f"--config: {path} is not valid YAML: {exc}") from None
         if not isinstance(data, dict):
             raise ConfigError(f"--config: {path} must hold a mapping of WorldConfig fields, got {type(data).__name__}")
-        config = config_from_dict(WorldConfig, data)
+        try:
+            config = config_from_dict(WorldConfig, data)
+        except ConfigError as exc:
+            raise ConfigError(f"--config {path}: {exc}") from None
     robot = config.robot
     if args.kinematics == "unicycle" and robot.kinematics != "unicycle":
         robot = RobotConfig.fetch(robot.visible)

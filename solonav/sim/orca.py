@@ -14,7 +14,7 @@ import numpy as np
 import pyrvo
 
 from solonav.sim.obstacles import ObstacleSet
-from solonav.utils.validation import check_positive
+from solonav.utils.validation import ConfigError, check_positive
 
 
 @dataclass(frozen=True)
@@ -34,8 +34,8 @@ class ORCAParams:
         check_positive("orca.time_horizon_obst", self.time_horizon_obst)
         check_positive("orca.safety_space", self.safety_space, allow_zero=True)
         check_positive("orca.max_speed", self.max_speed)
-        if not isinstance(self.max_neighbors, int) or self.max_neighbors < 1:
-            raise ValueError(f"orca.max_neighbors must be a positive integer, got {self.max_neighbors!r}")
+        if not isinstance(self.max_neighbors, int) or isinstance(self.max_neighbors, bool) or self.max_neighbors < 1:
+            raise ConfigError(f"orca.max_neighbors must be a positive integer, got {self.max_neighbors!r}")
 
 
 def obstacle_polygons(obstacles: ObstacleSet) -> list[list[tuple[float, float]]]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 import typing
 from collections.abc import Iterable, Mapping
 from typing import Any, TypeVar
@@ -43,28 +44,108 @@ def check_in(name: str, value: Any, allowed: Iterable[Any]) -> Any:
     return value
 
 
+def _number(name: str, value: Any) -> float:
+    """``value`` as a float: an int, a float or a number written as text ('25e-2', '1_000', '0x10', '.inf', the
+    spellings YAML 1.2 reads as numbers but PyYAML's YAML 1.1 leaves as strings); NaN, bools and anything else
+    raise ConfigError naming ``name``."""
+    number: float | None = None
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        try:
+            number = float(value)
+        except OverflowError:  # an int beyond the float range
+            number = math.copysign(math.inf, value)
+    elif isinstance(value, str):
+        text = value.strip().lower()
+        text = {".inf": "inf", "+.inf": "inf", "-.inf": "-inf", ".nan": "nan"}.get(text, text)
+        try:
+            number = float(text)
+        except ValueError:
+            try:
+                number = float(int(text, 0))  # 0x10, 0o17, 0b101
+            except (ValueError, OverflowError):
+                pass
+    if number is None or math.isnan(number):
+        raise ConfigError(f"{name} must be a number, got {value!r}")
+    return number
+
+
+def _integer(name: str, value: Any) -> int:
+    """``value`` as an int: an int, or a number of any spelling (:func:`_number`) with no fractional part."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if isinstance(value, str):
+        try:
+            return int(value.strip(), 0)  # '10', '1_000', '0x10'
+        except ValueError:
+            pass
+    try:
+        number = _number(name, value)
+    except ConfigError:
+        raise ConfigError(f"{name} must be an integer, got {value!r}") from None
+    if not number.is_integer():
+        raise ConfigError(f"{name} must be an integer, got {value!r}")
+    return int(number)
+
+
+def _convert(name: str, hint: Any, value: Any) -> Any:
+    """``value`` (parsed YAML or JSON) as the type annotation ``hint`` of the field ``name`` asks for: numbers from
+    any spelling, tuples from lists, nested dataclasses from mappings; a value of the wrong kind raises ConfigError
+    naming the field. Annotations it does not know (unions of several types, Any) pass the value through."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        kinds = [a for a in args if a is not type(None)]
+        return _convert(name, kinds[0], value) if len(kinds) == 1 else value
+    if dataclasses.is_dataclass(hint):
+        if value is not None and not isinstance(value, Mapping):
+            raise ConfigError(f"{name} must be a mapping of {hint.__name__} fields, got {value!r}")
+        return config_from_dict(hint, value, prefix=f"{name}.")  # type: ignore[arg-type]
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name} must be true or false, got {value!r}")
+        return value
+    if hint is float:
+        return _number(name, value)
+    if hint is int:
+        return _integer(name, value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} must be a string, got {value!r}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{name} must be a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            args = (args[0],) * len(value)
+        elif not args:
+            return tuple(value)
+        elif len(args) != len(value):
+            raise ConfigError(f"{name} must be a list of {len(args)} items, got {value!r}")
+        return tuple(_convert(f"{name}[{i}]", h, v) for i, (h, v) in enumerate(zip(args, value, strict=True)))
+    return value
+
+
 def config_from_dict(cls: type[T], data: Mapping[str, Any] | None, *, prefix: str = "") -> T:
     """Build the dataclass ``cls`` from a mapping (e.g. parsed YAML), recursing into nested dataclasses.
 
-    Unknown keys are refused with a message naming them, so a typo in a config file is never silently ignored.
+    Each value is converted to its field's annotated type first: a float field takes an int, a float or a number
+    written as text (PyYAML reads ``1e-6`` and ``25e-2`` as strings), an int field an integral number, a nested
+    dataclass a mapping (or nothing, for its defaults); a value of the wrong kind (a bool or a word for a number, a
+    scalar or a list for a section, NaN) raises ConfigError naming the field. Unknown keys are refused with a
+    message naming them, so a typo in a config file is never silently ignored.
     """
+    if data is not None and not isinstance(data, Mapping):
+        raise ConfigError(f"{prefix.rstrip('.') or cls.__name__} must be a mapping of {cls.__name__} fields, "
+                          f"got {data!r}")
     data = dict(data or {})
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(str(k) for k in set(data) - set(fields))
     if unknown:
         raise ConfigError(f"unknown field(s) {', '.join(prefix + k for k in unknown)} for {cls.__name__}; "
                           f"known: {', '.join(sorted(fields))}")
     hints = typing.get_type_hints(cls)
-    kwargs = {}
-    for key, value in data.items():
-        hint = hints.get(key)
-        if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
-            value = config_from_dict(hint, value, prefix=f"{prefix}{key}.")
-        elif hint is float and value in ("inf", "-inf"):
-            value = float(value)  # JSON has no infinity: a config written as JSON spells it as a string
-        elif typing.get_origin(hint) is tuple and isinstance(value, list):
-            value = tuple(value)
-        kwargs[key] = value
+    kwargs = {key: _convert(prefix + key, hints.get(key, Any), value) for key, value in data.items()}
     return cls(**kwargs)
 
 

@@ -71,3 +71,54 @@ def test_a_world_config_survives_its_json_record():
                for v in dataclasses.asdict(config.robot).values())  # the case that needs the string form
     data = json.loads(json.dumps(_jsonable(dataclasses.asdict(config))))
     assert config_from_dict(WorldConfig, data) == config
+
+
+@pytest.mark.parametrize(("text", "field", "expected"), [
+    ("time_step: 25e-2", "time_step", 0.25),  # PyYAML (YAML 1.1) reads a number without a dot as a string
+    ("discomfort_dist: 5e-1", "discomfort_dist", 0.5),
+    ("time_step: .5", "time_step", 0.5),
+    ("time_step: '0.1'", "time_step", 0.1),
+    ("time_limit: 30", "time_limit", 30.0),
+    ("time_limit: '1_000'", "time_limit", 1000.0),
+    ("time_limit: 0x20", "time_limit", 32.0),
+])
+def test_config_from_dict_takes_numbers_in_every_yaml_spelling(text, field, expected):
+    import yaml
+
+    config = config_from_dict(WorldConfig, yaml.safe_load(text))
+    value = getattr(config, field)
+    assert type(value) is float and value == expected
+
+
+def test_config_from_dict_converts_nested_numbers_by_field_type():
+    import yaml
+
+    data = yaml.safe_load("robot: {radius: 35e-2, max_angular_speed: 'inf'}\n"
+                          "humans: {orca: {max_neighbors: 1e1, time_horizon: 4e0}}\nlidar: {beams: '0x10'}")
+    config = config_from_dict(WorldConfig, data)
+    assert type(config.robot.radius) is float and config.robot.radius == 0.35
+    assert config.robot.max_angular_speed == float("inf")
+    assert type(config.humans.orca.max_neighbors) is int and config.humans.orca.max_neighbors == 10
+    assert config.humans.orca.time_horizon == 4.0
+    assert type(config.lidar.beams) is int and config.lidar.beams == 16
+    assert config_from_dict(WorldConfig, {"robot": None}) == WorldConfig()  # an empty section: its defaults
+
+
+@pytest.mark.parametrize(("data", "message"), [
+    ({"time_step": "abc"}, "time_step must be a number, got 'abc'"),
+    ({"time_step": True}, "time_step must be a number, got True"),
+    ({"time_step": float("nan")}, "time_step must be a number, got nan"),
+    ({"time_step": [0.25]}, r"time_step must be a number, got \[0.25\]"),
+    ({"lidar": {"beams": 10.5}}, "lidar.beams must be an integer, got 10.5"),
+    ({"lidar": {"beams": "many"}}, "lidar.beams must be an integer, got 'many'"),
+    ({"robot": 5}, "robot must be a mapping of RobotConfig fields, got 5"),
+    ({"humans": [1, 2]}, r"humans must be a mapping of HumanConfig fields, got \[1, 2\]"),
+    ({"humans": {"orca": "fast"}}, "humans.orca must be a mapping of ORCAParams fields, got 'fast'"),
+    ({"robot": {"visible": "yes please"}}, "robot.visible must be true or false"),
+    ({"robot": {"kinematics": 3}}, "robot.kinematics must be a string, got 3"),
+    ({"humans": {"orca": {"max_neighbors": 0}}}, "orca.max_neighbors must be a positive integer, got 0"),
+    ({1: 2}, "unknown field"),
+])
+def test_config_from_dict_refuses_wrong_kinds_by_name(data, message):
+    with pytest.raises(ConfigError, match=message):
+        config_from_dict(WorldConfig, data)
