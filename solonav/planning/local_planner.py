@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solonav.features import FeatureStack, LocalGrid, inputs_from_observation
+from solonav.features import FeatureInput, FeatureStack, LocalGrid, SocialDistanceLayer, inputs_from_observation
 from solonav.features.stack import FeatureSpec
 from solonav.irl.reward_net import NumpyRewardFunction, RewardNet
 from solonav.irl.train import load_reward_model
@@ -91,6 +91,7 @@ class PlanStep:
     target: np.ndarray
     yaw: float
     safety: str
+    inputs: FeatureInput | None = None
 
 
 class SoloPlanner:
@@ -169,8 +170,15 @@ class SoloPlanner:
             target = robot.goal
         command = self.controller.command(robot, target, self.info.robot, self.info.time_step)
         report = safe_command(command, observation, self.info.time_step, self.config.safety)
-        self.last = PlanStep(features, reward, plan, target, yaw, report.reason)
+        self.last = PlanStep(features, reward, plan, target, yaw, report.reason, inputs)
         return report.command
+
+    def social_distances(self, inputs: FeatureInput) -> np.ndarray:
+        """Each person's resilient social distance (m, equation 7) as this planner's social layer sees them."""
+        for layer in self.stack.layers:
+            if isinstance(layer, SocialDistanceLayer):
+                return layer.social_distances(inputs)
+        return SocialDistanceLayer().social_distances(inputs)
 
 
 def solo_policy(model: str | Path | None = None, *, learned_prediction: bool = False, **kwargs) -> SoloPlanner:

@@ -1,0 +1,101 @@
+"""``solonav ros ...``: the ROS 1 nodes (planner, sim, global planner, map server) and a picture of the topics."""
+
+from __future__ import annotations
+
+import argparse
+
+from solonav.utils.validation import ConfigError
+
+
+def _sim(args: argparse.Namespace) -> int:
+    from solonav.cli.main import _world_config
+    from solonav.ros.sim_node import run
+
+    if args.episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
+    for name in ("speed", "command_timeout", "startup_timeout"):
+        if not getattr(args, name) > 0:
+            raise ConfigError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    args.world_config = _world_config(args)
+    return run(args)
+
+
+def _planner(args: argparse.Namespace) -> int:
+    from solonav.ros.planner_node import run
+
+    return run()
+
+
+def _global_planner(args: argparse.Namespace) -> int:
+    from solonav.ros.map_nodes import run_global_planner
+
+    return run_global_planner(args)
+
+
+def _map_server(args: argparse.Namespace) -> int:
+    from solonav.ros.map_nodes import run_map_server
+
+    return run_map_server(args)
+
+
+def _picture(args: argparse.Namespace) -> int:
+    from solonav.ros.picture import run
+
+    return run(args)
+
+
+def register(sub) -> None:
+    """Add the ``ros`` command group to the ``solonav`` parser."""
+    from solonav.cli.main import SPLITS
+    from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
+
+    _load_extra_scenarios()
+    ros = sub.add_parser("ros", help="ROS 1 nodes: the SoLo planner, the simulator, the global planner, a map server")
+    group = ros.add_subparsers(dest="ros_command", required=True)
+
+    p = group.add_parser("planner", help="the SoLo local planner node (parameters as ~private rosparams)")
+    p.set_defaults(func=_planner)
+
+    p = group.add_parser("sim", help="the crowd simulator as a ROS robot (/scan, /odom, /people, /clock; /cmd_vel)")
+    p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
+    p.add_argument("--split", default="test", choices=SPLITS)
+    p.add_argument("--index", type=int, default=0, help="first case index")
+    p.add_argument("--episodes", type=int, default=1, help="cases run one after another from --index")
+    p.add_argument("--humans", type=int, default=None)
+    p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
+    p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
+    p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
+    p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
+    p.add_argument("--time-limit", type=float, default=None)
+    p.add_argument("--realtime", action="store_true",
+                   help="step every time_step / --speed wall seconds with the latest /cmd_vel (default: lock-step "
+                        "with the planner's stamped commands, on sim time)")
+    p.add_argument("--speed", type=float, default=1.0, help="--realtime: simulated seconds per wall second")
+    p.add_argument("--frame", default="odom", help="global frame of /odom, /people and the goal")
+    p.add_argument("--base-frame", default="base_link")
+    p.add_argument("--command-timeout", type=float, default=20.0, help="lock-step: wall seconds to wait per step")
+    p.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds to wait for a planner")
+    p.set_defaults(func=_sim)
+
+    p = group.add_parser("global-planner", help="Voronoi global planner: /map + /odom + goal(s) -> /plan")
+    p.add_argument("--robot-radius", type=float, default=0.3, help="default of ~robot_radius (m)")
+    p.add_argument("--goal-tolerance", type=float, default=0.5, help="default of ~goal_tolerance (m): next leg")
+    p.add_argument("--frame", default="map", help="default of ~frame: the map's frame")
+    p.set_defaults(func=_global_planner)
+
+    p = group.add_parser("map-server", help="publish a map_server map (YAML + image) latched on /map")
+    p.add_argument("map", help="map YAML (e.g. solonav/data/maps/office.yaml)")
+    p.add_argument("--frame", default="map")
+    p.set_defaults(func=_map_server)
+
+    p = group.add_parser("picture", help="listen to the topics for a while and draw them (an RViz-like picture)")
+    p.add_argument("--out", default="out/ros.png", help="PNG path")
+    p.add_argument("--wait", type=float, default=10.0, help="wall seconds to listen at most")
+    p.add_argument("--planner", default="/solonav_planner", help="the planner node's name (its ~topics)")
+    p.set_defaults(func=_picture)
+
+
+def strip_remappings(argv: list[str]) -> list[str]:
+    """The command line without ROS remapping arguments (``name:=value``, added by roslaunch), which rospy reads
+    from ``sys.argv`` itself."""
+    return [a for a in argv if ":=" not in a]

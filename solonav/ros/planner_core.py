@@ -1,0 +1,200 @@
+"""The planner node's logic without ROS: the latest inputs, when to plan, and what to command.
+
+:class:`PlannerCore` keeps the newest scan, odometry, people, goal and global plan (each with the time it
+arrived and the stamp it carries), decides when a planning cycle may run (a new scan, with odometry, and people
+when asked for, stamped no earlier than the scan less ``sync_tolerance``), runs the SoLo policy on an observation
+built from them, and guards the command: zero when inputs are stale or missing, when the goal is reached or the
+policy fails; no motion into a return closer than the robot's radius plus ``wall_margin``. The rospy node only
+feeds it messages and publishes what it returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solonav.ros.core import (
+    LaserMount,
+    Odom,
+    RobotBody,
+    SensedObservation,
+    Status,
+    episode_info,
+    guard_twist,
+    limit_speed,
+    observation,
+    twist_from_command,
+)
+from solonav.sim.sensors import LidarScan, PeopleTracks
+from solonav.utils.validation import ConfigError, check_positive
+
+ZERO = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """The planner node's parameters (the ``~`` rosparams of the same names)."""
+
+    body: RobotBody = field(default_factory=RobotBody)
+    rate: float = 10.0  # Hz: the control period the policy is told, and the watchdog's rate
+    stale_timeout: float = 0.5  # s: zero velocity when /scan or /odom is older than this
+    wall_margin: float = 0.1  # m: no motion toward a return closer than radius + this
+    goal_tolerance: float | None = None  # m: the goal is reached within this (default: the robot's radius)
+    sync_tolerance: float = 0.05  # s: odometry (and people) may be this much older than the scan planned on
+    wait_for_people: bool = False  # a cycle also waits for /people stamped at the scan's time (lock-step sims)
+    mount: LaserMount = field(default_factory=LaserMount)
+
+    def __post_init__(self) -> None:
+        check_positive("~rate", self.rate)
+        check_positive("~stale_timeout", self.stale_timeout)
+        check_positive("~wall_margin", self.wall_margin, allow_zero=True)
+        check_positive("~sync_tolerance", self.sync_tolerance, allow_zero=True)
+        if self.goal_tolerance is not None:
+            check_positive("~goal_tolerance", self.goal_tolerance)
+
+    @property
+    def tolerance(self) -> float:
+        return self.body.radius if self.goal_tolerance is None else self.goal_tolerance
+
+
+@dataclass
+class Stamped:
+    """An input with the stamp it carries and the time (node clock) it arrived."""
+
+    value: object
+    stamp: float
+    received: float
+
+
+@dataclass
+class Decision:
+    """One command and why: the twist (base frame), the status, and the cycle's details when one ran."""
+
+    twist: tuple[float, float, float]
+    status: Status
+    stamp: float | None = None  # the planned-on scan's stamp (None for watchdog decisions)
+    observation: SensedObservation | None = None
+    plan: object | None = None  # the policy's PlanStep
+
+
+class PlannerCore:
+    """Latest inputs -> commands, for a policy with ``reset(info)``, ``act(observation)`` and ``set_waypoints``.
+
+    ``policy`` may be None (the model did not load): every decision is then zero with an ``error`` status.
+    """
+
+    def __init__(self, policy, params: PlannerParams | None = None, error: str = "") -> None:
+        self.policy = policy
+        self.params = params or PlannerParams()
+        self.error = error if policy is None else ""
+        self.scan: Stamped | None = None
+        self.odom: Stamped | None = None
+        self.people: Stamped | None = None
+        self.goal: np.ndarray | None = None
+        self.last_planned: float | None = None
+        self.last: Decision | None = None
+        self.steps = 0
+
+    # --- inputs -------------------------------------------------------------------------------------------------
+    def set_scan(self, scan: LidarScan, stamp: float, now: float) -> None:
+        self.scan = Stamped(scan, stamp, now)
+
+    def set_odom(self, odom: Odom, stamp: float, now: float) -> None:
+        self.odom = Stamped(odom, stamp, now)
+
+    def set_people(self, people: PeopleTracks, stamp: float, now: float) -> None:
+        self.people = Stamped(people, stamp, now)
+
+    def set_goal(self, goal, waypoints: np.ndarray | None = None) -> None:
+        """A new goal (global frame); with ``waypoints`` (a global plan ending at it) the policy follows them."""
+        goal = np.asarray(goal, dtype=float).reshape(2)
+        if not np.all(np.isfinite(goal)):
+            raise ConfigError(f"goal must be finite, got {goal.tolist()}")
+        self.goal = goal
+        if self.policy is not None:
+            self.policy.reset(episode_info(1.0 / self.params.rate, self.params.body))
+            self.policy.set_waypoints(waypoints)
+
+    def set_plan(self, waypoints: np.ndarray) -> None:
+        """A global plan: its waypoints are followed to its last point, the goal from now on."""
+        waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+        if not len(waypoints) or not np.all(np.isfinite(waypoints)):
+            raise ConfigError(f"a global plan needs finite waypoints, got {len(waypoints)} poses")
+        self.set_goal(waypoints[-1], waypoints)
+
+    # --- decisions ----------------------------------------------------------------------------------------------
+    def stale(self, now: float) -> str:
+        """Why the inputs cannot be trusted now ('' when they can)."""
+        timeout = self.params.stale_timeout
+        for name, item in (("/scan", self.scan), ("/odom", self.odom)):
+            if item is None:
+                return f"no {name} received yet"
+            age = now - item.received
+            if age > timeout:
+                return f"{name} is {age:.2f} s old (stale_timeout {timeout} s)"
+        return ""
+
+    def ready(self) -> bool:
+        """Whether a new cycle can run: a scan not planned on yet, and inputs stamped with it."""
+        if self.scan is None or self.odom is None:
+            return False
+        if self.last_planned is not None and self.scan.stamp <= self.last_planned:
+            return False
+        earliest = self.scan.stamp - self.params.sync_tolerance
+        if self.odom.stamp < earliest:
+            return False
+        return not self.params.wait_for_people or (self.people is not None and self.people.stamp >= earliest)
+
+    def watchdog(self, now: float) -> Decision | None:
+        """The zero command when inputs are stale, the model failed or there is no goal; None when all is well."""
+        if self.policy is None:
+            return Decision(ZERO, Status("error", self.error))
+        reason = self.stale(now)
+        if reason:
+            return Decision(ZERO, Status("stale", reason))
+        if self.goal is None:
+            return Decision(ZERO, Status("idle", "waiting for a goal"))
+        return None
+
+    def plan(self, now: float) -> Decision:
+        """One planning cycle on the latest inputs (call when :meth:`ready`); always returns a safe command."""
+        held = self.watchdog(now)
+        if held is not None:
+            self.last = held
+            return held
+        scan, odom = self.scan.value, self.odom.value
+        self.last_planned = self.scan.stamp
+        people = self.people.value if self.people is not None else PeopleTracks(np.zeros(0, np.int64),
+                                                                                np.zeros((0, 2)), np.zeros((0, 2)))
+        if self.people is not None and now - self.people.received > self.params.stale_timeout:
+            people = PeopleTracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)))
+        obs = observation(self.scan.stamp, odom, self.goal, scan, people, self.params.body, self.steps)
+        self.steps += 1
+        distance = float(np.hypot(*(self.goal - odom.position)))
+        if distance < self.params.tolerance:
+            decision = Decision(ZERO, Status("goal_reached", f"{distance:.2f} m from the goal"), self.scan.stamp, obs)
+            self.last = decision
+            return decision
+        try:
+            command = self.policy.act(obs)
+        except (ConfigError, ValueError, FloatingPointError, RuntimeError) as exc:
+            decision = Decision(ZERO, Status("error", f"the planner failed: {exc}"), self.scan.stamp, obs)
+            self.last = decision
+            return decision
+        twist = limit_speed(twist_from_command(command, odom.yaw), self.params.body.max_speed)
+        if not all(math.isfinite(v) for v in twist):
+            twist, status = ZERO, Status("error", f"the planner gave a non-finite command {twist}")
+        else:
+            twist, guarded = guard_twist(twist, scan.points(), self.params.body.radius, self.params.wall_margin,
+                                         self.params.body.kinematics)
+            status = Status("blocked" if guarded else "moving",
+                            "a return closer than radius + wall_margin" if guarded else "",
+                            {"goal_distance": round(distance, 3)})
+        decision = Decision(twist, status, self.scan.stamp, obs, getattr(self.policy, "last", None))
+        self.last = decision
+        return decision
+
+
+__all__ = ["Decision", "PlannerCore", "PlannerParams", "Stamped"]

@@ -1,0 +1,201 @@
+"""``solonav ros sim``: the crowd simulator as a ROS robot, for any scenario and case.
+
+Publishes ``/clock`` (sim time), ``/scan``, ``/odom``, ``/people`` and the case's goal on
+``/move_base_simple/goal``; takes ``/cmd_vel``. The robot is a :class:`RosRobot` policy of the simulator: each
+step it publishes what the robot senses and waits for the command, so :func:`solonav.eval.runner.run_episode`
+runs and measures it exactly as ``solonav eval`` runs any policy.
+
+Lock-step (the default): the world waits, for each step, for the planner's command stamped with that step's scan
+(``/solonav_planner/cmd_vel_stamped``, TwistStamped), so results do not depend on the machine's speed. With
+``--realtime`` the world steps every ``time_step / --speed`` wall seconds with the latest ``/cmd_vel`` (zero when
+none came for 0.5 s), as a real robot would. Each episode's outcome goes to ``~outcome`` (String, JSON, latched)
+and stdout as one JSON line; with several episodes a last line aggregates them as ``solonav eval --json`` does.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import numpy as np
+
+from solonav.ros.core import Odom, command_from_twist, rotate, stamp_seconds
+from solonav.ros.rosenv import import_rospy
+from solonav.sim.world import EpisodeInfo, Observation
+from solonav.utils.validation import ConfigError
+
+CLOCK_START = 1.0  # s: sim time starts here (ROS treats time 0 as "no clock yet")
+EPISODE_GAP = 1.0  # s of sim time between episodes
+
+
+class RosRobot:
+    """A robot policy whose decisions come from ROS: ``act`` publishes the observation and returns the command."""
+
+    name = "ros"
+
+    def __init__(self, rospy, *, frame: str = "odom", base_frame: str = "base_link", lockstep: bool = True,
+                 command_topic: str = "/solonav_planner/cmd_vel_stamped", speed: float = 1.0,
+                 retry: float = 0.5, command_timeout: float = 20.0) -> None:
+        from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+        from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import LaserScan
+
+        from solonav.ros.msgs import people_msgs
+
+        self.rospy, self.frame, self.base_frame = rospy, frame, base_frame
+        self.lockstep, self.speed, self.retry, self.command_timeout = lockstep, speed, retry, command_timeout
+        self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.scan_pub = rospy.Publisher("/scan", LaserScan, queue_size=5)
+        self.odom_pub = rospy.Publisher("/odom", Odometry, queue_size=5)
+        self.people_pub = rospy.Publisher("/people", people_msgs().People, queue_size=5)
+        self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
+        self.answer = threading.Event()
+        self.lock = threading.Lock()
+        self.expected: float | None = None
+        self.twist: tuple[float, float, float] | None = None
+        self.twist_time = -np.inf
+        if lockstep:
+            self.sub = rospy.Subscriber(command_topic, TwistStamped, self.on_stamped, queue_size=5)
+        else:
+            self.sub = rospy.Subscriber("/cmd_vel", Twist, self.on_twist, queue_size=1)
+        self.offset = CLOCK_START
+        self.episode = 0
+        self.info: EpisodeInfo | None = None
+        self.goal: np.ndarray | None = None
+        self.next_step = 0.0
+
+    # --- commands in --------------------------------------------------------------------------------------------
+    def on_stamped(self, msg) -> None:
+        with self.lock:
+            if self.expected is not None and abs(stamp_seconds(msg.header.stamp) - self.expected) < 1e-6:
+                t = msg.twist
+                self.twist = (t.linear.x, t.linear.y, t.angular.z)
+                self.answer.set()
+
+    def on_twist(self, msg) -> None:
+        with self.lock:
+            self.twist = (msg.linear.x, msg.linear.y, msg.angular.z)
+            self.twist_time = time.monotonic()
+
+    def wait_for_planner(self, timeout: float) -> None:
+        """Block until a planner is subscribed to the scan and (lock-step) publishes commands."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not self.rospy.is_shutdown():
+            if self.scan_pub.get_num_connections() and (not self.lockstep or self.sub.get_num_connections()):
+                return
+            time.sleep(0.05)
+        raise ConfigError(f"no planner connected to /scan{' and its stamped commands' if self.lockstep else ''} "
+                          f"within {timeout} s (start `solonav ros planner`)")
+
+    # --- the policy protocol ------------------------------------------------------------------------------------
+    def reset(self, info: EpisodeInfo) -> None:
+        self.info = info
+        self.goal = None
+        self.episode += 1
+
+    def publish(self, observation: Observation, stamp) -> None:
+        from solonav.ros.messages import odom_msg, people_msg, scan_msg
+
+        robot = observation.robot
+        self.clock_pub.publish(self._clock(stamp))
+        body = rotate(robot.velocity, -robot.heading)
+        odom = Odom(float(robot.position[0]), float(robot.position[1]), float(robot.heading), float(body[0]),
+                    float(body[1]), float(robot.w) if robot.kinematics == "unicycle" else 0.0)
+        self.odom_pub.publish(odom_msg(odom, self.frame, self.base_frame, stamp))
+        people = observation.people
+        names = [f"{self.episode}:{i}" for i in people.ids]
+        self.people_pub.publish(people_msg(names, people.positions, people.velocities, self.frame, stamp))
+        scan = observation.scan
+        self.scan_pub.publish(scan_msg(scan.ranges, scan.angles, scan.range_min, scan.range_max, self.base_frame,
+                                       stamp, self.info.time_step))
+
+    def act(self, observation: Observation):
+        from geometry_msgs.msg import PoseStamped
+
+        from solonav.ros.messages import header, pose
+
+        rospy = self.rospy
+        t = self.offset + observation.time
+        stamp = rospy.Time.from_sec(t)
+        if self.goal is None or not np.array_equal(self.goal, observation.robot.goal):
+            self.goal = observation.robot.goal.copy()
+            self.clock_pub.publish(self._clock(stamp))
+            self.goal_pub.publish(PoseStamped(header=header(self.frame, stamp), pose=pose(*self.goal)))
+            time.sleep(0.1)  # let the goal reach the planner before the first scan (a retry covers a miss)
+        with self.lock:
+            self.expected = stamp.to_sec()
+            self.answer.clear()
+        if self.lockstep:
+            twist = self._await(observation, stamp)
+        else:
+            self.publish(observation, stamp)
+            twist = self._latest()
+        return command_from_twist(*twist, observation.robot.heading, self.info.robot.kinematics)
+
+    def _clock(self, stamp):
+        from rosgraph_msgs.msg import Clock
+
+        return Clock(clock=stamp)
+
+    def _await(self, observation: Observation, stamp) -> tuple[float, float, float]:
+        deadline = time.monotonic() + self.command_timeout
+        while not self.rospy.is_shutdown():
+            self.publish(observation, stamp)
+            if self.answer.wait(self.retry):
+                with self.lock:
+                    return self.twist
+            if time.monotonic() > deadline:
+                raise ConfigError(f"no command stamped {stamp.to_sec():.3f} from the planner within "
+                                  f"{self.command_timeout} s")
+        raise ConfigError("ROS shut down during the episode")
+
+    def _latest(self) -> tuple[float, float, float]:
+        period = self.info.time_step / self.speed
+        now = time.monotonic()
+        self.next_step = max(self.next_step + period, now) if self.next_step else now + period
+        time.sleep(max(0.0, self.next_step - now))
+        with self.lock:
+            fresh = self.twist is not None and time.monotonic() - self.twist_time < 0.5
+            return self.twist if fresh else (0.0, 0.0, 0.0)
+
+    def end_episode(self, observation_time: float) -> None:
+        self.offset += observation_time + EPISODE_GAP
+
+
+def run(args) -> int:
+    """Run ``args.episodes`` cases from ``args.index`` through ROS and print their outcomes."""
+    from std_msgs.msg import String
+
+    from solonav.eval.metrics import aggregate
+    from solonav.eval.runner import EpisodeSpec, run_episode
+    from solonav.sim.world import World
+
+    rospy = import_rospy()
+    if not args.realtime:
+        rospy.set_param("/use_sim_time", True)
+    rospy.init_node("solonav_sim", disable_signals=False)
+    outcome_pub = rospy.Publisher("~outcome", String, queue_size=10, latch=True)
+    robot = RosRobot(rospy, frame=args.frame, base_frame=args.base_frame, lockstep=not args.realtime,
+                     speed=args.speed, command_timeout=args.command_timeout)
+    robot.wait_for_planner(args.startup_timeout)
+    world = World(args.world_config)
+    options = (("human_num", args.humans),) if args.humans is not None else ()
+    results = []
+    for k in range(args.episodes):
+        spec = EpisodeSpec(args.scenario, args.split, args.index + k, options)
+        result = run_episode(world, robot, spec)
+        robot.end_episode(world.time)
+        line = json.dumps({"scenario": spec.scenario, "split": spec.split, "index": spec.index,
+                           **result.metrics.to_dict()})
+        outcome_pub.publish(String(data=line))
+        print(line, flush=True)
+        results.append(result)
+    if len(results) > 1:
+        summary = aggregate([r.metrics for r in results])
+        summary.update(policy="ros", scenario=args.scenario, split=args.split, visible=world.robot_config.visible)
+        print(json.dumps(summary), flush=True)
+    robot.clock_pub.publish(robot._clock(rospy.Time.from_sec(robot.offset)))
+    time.sleep(0.2)  # let the latched outcome and the last clock go out
+    return 0
