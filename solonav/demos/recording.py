@@ -14,6 +14,12 @@ executes code), holding:
 ``manifest.json`` lists the episodes with their file name, SHA-256 digest and train/val/test split. Every file
 is written atomically. A file that is truncated, foreign or does not match its digest is refused with a message
 naming it, and the rest of the dataset still loads (the refusals are reported in ``DemoDataset.problems``).
+
+Several processes may add to one dataset at once (parallel ``solonav demos collect`` runs): each addition holds
+the folder's lock file ``.manifest.lock`` while it writes the episode file, re-reads the manifest, merges its
+entry in and replaces the manifest, so no writer's episodes are lost. A writer killed at any point leaves the
+dataset as it was plus the episodes it had finished (at most one unlisted, complete episode file); the temporary
+files of a killed write are removed by the next addition.
 """
 
 from __future__ import annotations
@@ -29,12 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from solonav.utils.io import atomic_write_bytes, atomic_write_text
+from solonav.utils.io import atomic_write_bytes, atomic_write_text, file_lock, remove_temporaries
 from solonav.utils.validation import ConfigError, config_from_dict
 
 FORMAT = "solonav-demo"
 VERSION = 1
 MANIFEST = "manifest.json"
+LOCK = ".manifest.lock"  # held by every writer of the folder (DemoDataset.add)
 ARRAYS = ("times", "robot_pos", "robot_vel", "robot_heading", "robot_goal", "robot_radius", "human_pos", "human_vel",
           "human_goal", "human_radius", "commands", "events", "scan_ranges", "scan_angles", "scan_range_max")
 
@@ -162,38 +169,33 @@ class DemoDataset:
                 root.mkdir(parents=True, exist_ok=True)
                 return DemoDataset(root)
             raise DatasetError(f"{root}: no {MANIFEST} (not a solonav demonstration dataset)")
-        try:
-            data = json.loads(manifest.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise DatasetError(f"{manifest}: unreadable manifest ({exc})") from None
-        if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("version") != VERSION:
-            raise DatasetError(f"{manifest}: not a version-{VERSION} {FORMAT} manifest")
-        entries = data.get("episodes", [])
-        if not isinstance(entries, list):
-            raise DatasetError(f"{manifest}: episodes must be a list, got {type(entries).__name__}")
-        for i, entry in enumerate(entries):
-            if not isinstance(entry, dict) or not all(isinstance(entry.get(key), str)
-                                                      for key in ("episode_id", "file", "split")) \
-                    or Path(entry["file"]).name != entry["file"]:
-                raise DatasetError(f"{manifest}: episodes[{i}] must name its episode_id, split and a file in the "
-                                   f"dataset folder, got {entry!r}"[:300])
-        return DemoDataset(root, list(entries))
+        return DemoDataset(root, _read_manifest(manifest))
 
     def _write_manifest(self) -> None:
         payload = {"format": FORMAT, "version": VERSION, "episodes": self.entries}
         atomic_write_text(self.root / MANIFEST, json.dumps(payload, indent=1, sort_keys=True))
 
     def add(self, record: EpisodeRecord, split: str) -> None:
-        """Save ``record`` and list it under ``split`` (replacing an episode of the same id)."""
+        """Save ``record`` and list it under ``split`` (replacing an episode of the same id).
+
+        Safe with other processes adding to the same folder: under the folder's lock the manifest on disk is
+        re-read and this entry merged into it, so ``entries`` afterwards also holds the other writers' episodes.
+        """
         if split not in ("train", "val", "test"):
             raise ConfigError(f"split must be train, val or test, got {split!r}")
         name = f"{record.episode_id}.npz"
-        digest = save_episode(record, self.root / name)
-        self.entries = [e for e in self.entries if e["episode_id"] != record.episode_id]
-        self.entries.append({"episode_id": record.episode_id, "file": name, "sha256": digest, "split": split,
-                             "demonstrator": record.meta.get("demonstrator", {}).get("name"),
-                             "outcome": record.meta.get("outcome"), "steps": record.n_steps})
-        self._write_manifest()
+        self.root.mkdir(parents=True, exist_ok=True)
+        with file_lock(self.root / LOCK):
+            for pattern in ("*.npz", MANIFEST):  # left by writers killed mid-write; none writes while we hold the lock
+                remove_temporaries(self.root, pattern)
+            digest = save_episode(record, self.root / name)  # under the lock: the file matches the listed digest
+            manifest = self.root / MANIFEST
+            entries = _read_manifest(manifest) if manifest.exists() else []
+            self.entries = [e for e in entries if e["episode_id"] != record.episode_id]
+            self.entries.append({"episode_id": record.episode_id, "file": name, "sha256": digest, "split": split,
+                                 "demonstrator": record.meta.get("demonstrator", {}).get("name"),
+                                 "outcome": record.meta.get("outcome"), "steps": record.n_steps})
+            self._write_manifest()
 
     def episodes(self, split: str | None = None) -> list[EpisodeRecord]:
         """Load the episodes (of one split); refused files are skipped and described in ``problems``."""
@@ -214,6 +216,26 @@ class DemoDataset:
         for e in sorted(self.entries, key=lambda e: e["episode_id"]):
             h.update(f"{e['episode_id']}:{e['sha256']}:{e['split']};".encode())
         return h.hexdigest()
+
+
+def _read_manifest(manifest: Path) -> list[dict]:
+    """The episode entries of a manifest file, checked (DatasetError naming the file otherwise)."""
+    try:
+        data = json.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DatasetError(f"{manifest}: unreadable manifest ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("version") != VERSION:
+        raise DatasetError(f"{manifest}: not a version-{VERSION} {FORMAT} manifest")
+    entries = data.get("episodes", [])
+    if not isinstance(entries, list):
+        raise DatasetError(f"{manifest}: episodes must be a list, got {type(entries).__name__}")
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict) or not all(isinstance(entry.get(key), str)
+                                                  for key in ("episode_id", "file", "split")) \
+                or Path(entry["file"]).name != entry["file"]:
+            raise DatasetError(f"{manifest}: episodes[{i}] must name its episode_id, split and a file in the "
+                               f"dataset folder, got {entry!r}"[:300])
+    return list(entries)
 
 
 def assign_split(episode_index: int, seed: int, fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)) -> str:

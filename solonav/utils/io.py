@@ -1,12 +1,20 @@
-"""Atomic file output: write to a temporary file beside the target, then rename, so no half-written file remains."""
+"""Atomic file output: write to a temporary file beside the target, then rename, so no half-written file remains.
+
+:func:`file_lock` serialises the writers of one folder (processes, not only threads), so that a read-modify-write
+of a shared file (a dataset's manifest) loses nothing; :func:`remove_temporaries` clears the temporary files that
+a writer killed mid-write leaves behind.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+_TMP = ".tmp"  # atomic_path's temporary files: ".<name>.<random>.tmp<suffix>"
 
 
 def _umask() -> int:
@@ -20,7 +28,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path in the target's folder; on success it replaces ``path`` atomically."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=target.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=_TMP + target.suffix, dir=target.parent)
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -40,6 +48,33 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+
+
+def remove_temporaries(folder: str | os.PathLike, name: str) -> list[Path]:
+    """Delete the temporary files that :func:`atomic_path` left in ``folder`` for targets called ``name`` (a glob
+    pattern) when its process was killed; returns them. Only safe while no writer of those targets is running
+    (hold their :func:`file_lock`)."""
+    stale = [p for p in Path(folder).glob(f".{name}.*{_TMP}*") if p.is_file()]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale
+
+
+@contextlib.contextmanager
+def file_lock(path: str | os.PathLike) -> Iterator[None]:
+    """Hold an exclusive lock on ``path`` (created empty if missing) for the ``with`` block, waiting for it.
+
+    An advisory ``flock``: every writer of the guarded files must take it. The kernel releases it when its holder
+    ends, however it ends (kill -9 included), so a crashed writer never blocks the next one.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with open(target, "a+b") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
