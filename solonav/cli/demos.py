@@ -61,8 +61,6 @@ def cmd_collect(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     ids = collect(args.demonstrator, args.scenario, args.episodes, args.out, split=args.split, start=args.start,
                   world_config=_world(args), seed=args.seed, humans=args.humans, workers=args.workers,
                   progress=not args.quiet and sys.stderr.isatty(), visible=not args.invisible,

@@ -121,15 +121,15 @@ def cmd_train(args: argparse.Namespace) -> int:
     from solonav.utils.io import nan_to_null
 
     torch.set_num_threads(1)
+    config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
+                         ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
+                         context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
+                         ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every)
     dataset = DemoDataset.open(args.data)
     stack = _stack(args.rows, args.cols or args.rows, args.resolution)
     samples = load_samples(dataset, stack, splits=("train", "val"), label=args.label.replace("-", "_"))
     for problem in dataset.problems:
         print(f"warning: skipped {problem}", file=sys.stderr)
-    config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
-                         ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
-                         context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
-                         ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every)
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     result = train(samples["train"], samples["val"], stack.spec, config, args.out,
                    data_digest=data_digest(dataset.digest(), stack.spec, args.label),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -77,13 +78,31 @@ def _policy_options(args: argparse.Namespace) -> dict:
     return options
 
 
+MAX_EPISODES = 100_000  # every episode's result stays in memory until the summary
+
+
+def _case_range(split: str, start: int, episodes: int) -> range:
+    """The cases --start .. --start + --episodes - 1 of the split, refused before any episode runs if they leave it
+    or number more than MAX_EPISODES."""
+    from solonav.sim.scenarios import case_range
+
+    cases = case_range(split, start, episodes, names=("--start", "--episodes"))
+    if episodes > MAX_EPISODES:
+        raise ConfigError(f"--episodes must be at most {MAX_EPISODES} (each result is kept for the summary), "
+                          f"got {episodes}")
+    return cases
+
+
 def _specs(args: argparse.Namespace):
+    """The episodes --start .. of --split; the first scene is built at once, so options it cannot meet (more
+    --humans than fit) are refused before any episode runs."""
     from solonav.eval.runner import EpisodeSpec
+    from solonav.sim.scenarios import make_scene
 
     options = (("human_num", args.humans),) if args.humans is not None else ()
-    if args.episodes < 1:
-        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
-    return [EpisodeSpec(args.scenario, args.split, args.start + i, options) for i in range(args.episodes)]
+    cases = _case_range(args.split, args.start, args.episodes)
+    make_scene(args.scenario, args.split, args.start, **dict(options))
+    return [EpisodeSpec(args.scenario, args.split, i, options) for i in cases]
 
 
 def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
@@ -94,7 +113,8 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--policy", default="orca", choices=sorted(POLICIES), help="robot policy")
     p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
     p.add_argument("--split", default="test", choices=SPLITS, help="CrowdNav seeds: val 0+i, test 1000+i, train 2000+i")
-    p.add_argument("--episodes", type=int, default=episodes, help="number of cases, from --start")
+    p.add_argument("--episodes", type=int, default=episodes,
+                   help=f"number of cases, from --start (at most {MAX_EPISODES}; val has 100, test 500)")
     p.add_argument("--start", type=int, default=0, help="first case index")
     p.add_argument("--humans", type=int, default=None, help="number of humans (scenario default otherwise)")
     p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
@@ -160,11 +180,12 @@ def cmd_render(args: argparse.Namespace) -> int:
     from solonav.policies import policy_factory
     from solonav.sim.scenarios import make_scene
     from solonav.sim.world import World
-    from solonav.utils.io import picture_format
+    from solonav.utils.io import check_writable, picture_format
 
     picture_format(args.out, "--out")
     if args.gif:
         animation_suffix(args.gif, "--gif")
+        check_writable(args.gif, "--gif")
     config = _world_config(args)
     options = (("human_num", args.humans),) if args.humans is not None else ()
     spec = EpisodeSpec(args.scenario, args.split, args.index, options)
@@ -188,10 +209,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from solonav.policies import policy_factory
     from solonav.sim.robot import RobotConfig
     from solonav.sim.world import WorldConfig
+    from solonav.utils.io import check_writable, picture_format
 
-    if args.episodes < 1:
-        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
-    specs = [EpisodeSpec("circle_crossing", "test", i) for i in range(args.episodes)]
+    specs = [EpisodeSpec("circle_crossing", "test", i) for i in _case_range("test", 0, args.episodes)]
+    picture_format(Path(args.out_dir) / "demo.png", "--out-dir")
+    check_writable(Path(args.out_dir) / "demo.gif", "--out-dir")
     runs = [("solo", {}, True), ("orca", {"safety_space": 0.15}, True), ("solo", {}, False),
             ("orca", {"safety_space": 0.0}, False)]
     rows = []
@@ -357,16 +379,43 @@ def build_parser() -> argparse.ArgumentParser:
     register_benchmark(sub)
 
     register_predict(sub)
+
     return parser
 
 
+def _check_workers(args: argparse.Namespace) -> None:
+    """Every command's --workers (where it has one) is None for all cores or >= 1."""
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null once its reader has gone, so that the flush at exit raises nothing more."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no file descriptor (captured output): no pipe to flush to
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; bad input (ConfigError, ScenarioError among them) is one line on stderr and exit code 2, and
+    so is a reader that closed the output early (``solonav demos info DIR | head``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_workers(args)
         return args.func(args)
     except ConfigError as exc:
         print(f"solonav {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        _silence_stdout()
+        print(f"solonav {args.command}: error: standard output was closed before the command finished "
+              "(broken pipe)", file=sys.stderr)
         return 2
 
 

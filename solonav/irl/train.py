@@ -36,7 +36,7 @@ from solonav.irl.medirl import (
 from solonav.irl.reward_net import RewardNet, RewardNetConfig
 from solonav.mdp import GridMDP
 from solonav.utils.io import atomic_path, atomic_write_text, nan_to_null
-from solonav.utils.validation import ConfigError, check_in, check_positive
+from solonav.utils.validation import ConfigError, check_in, check_learning_rate, check_positive
 from solonav.utils.weights import load_state_into, load_weights_file
 
 MODEL_FORMAT = "solonav-reward-model"
@@ -66,7 +66,7 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ConfigError(f"train.{name} must be a positive integer, got {value!r}")
-        check_positive("train.lr", self.lr)
+        check_learning_rate("train.lr", self.lr)
         check_positive("train.weight_decay", self.weight_decay, allow_zero=True)
         check_positive("train.ranking_weight", self.ranking_weight, allow_zero=True)
         check_in("train.ranking_gradient", self.ranking_gradient, RANKING_GRADIENTS)

@@ -23,7 +23,7 @@ from solonav.predict.evaluate import evaluate_windows
 from solonav.predict.models import ModelConfig, build_model, scene_pairs
 from solonav.predict.predictor import TorchPredictor
 from solonav.utils.io import atomic_path
-from solonav.utils.validation import ConfigError, check_positive, config_from_dict
+from solonav.utils.validation import ConfigError, check_learning_rate, check_positive, config_from_dict
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ConfigError(f"train.{name} must be a positive integer, got {value!r}")
-        check_positive("train.lr", self.lr)
+        check_learning_rate("train.lr", self.lr)
         check_positive("train.weight_decay", self.weight_decay, allow_zero=True)
         check_positive("train.clip", self.clip)
         for name in ("rotate", "flip"):

@@ -22,8 +22,9 @@ SPLIT_OFFSETS = {"val": 0, "test": 1000, "train": 2000}
 SPLIT_SIZES = {"val": 100, "test": 500, "train": 2**32 - 1 - 2000}
 
 
-class ScenarioError(RuntimeError):
-    """A scenario could not be generated (e.g. it cannot place its people within the retry budget)."""
+class ScenarioError(ConfigError, RuntimeError):
+    """A scenario could not be generated (e.g. it cannot place its people within the retry budget): a ConfigError,
+    since the options asked for (too many people for the scene) are what to change."""
 
 
 def case_seed(split: str, index: int) -> int:
@@ -32,6 +33,23 @@ def case_seed(split: str, index: int) -> int:
     if not (0 <= int(index) < SPLIT_SIZES[split]):
         raise ConfigError(f"case index must be in [0, {SPLIT_SIZES[split]}) for split {split!r}, got {index!r}")
     return SPLIT_OFFSETS[split] + int(index)
+
+
+def case_range(split: str, start: int, count: int, *, names: tuple[str, str] = ("start", "episodes")) -> range:
+    """The case indices ``start`` .. ``start + count - 1`` of ``split``; a count below 1, a negative start or a
+    range past the end of the split raises ConfigError naming ``names`` (the start's and the count's), so a run
+    is refused before its first episode rather than failing at its last."""
+    check_in("split", split, SPLIT_OFFSETS)
+    start_name, count_name = names
+    if count < 1:
+        raise ConfigError(f"{count_name} must be >= 1, got {count}")
+    if start < 0:
+        raise ConfigError(f"{start_name} must be >= 0, got {start}")
+    size = SPLIT_SIZES[split]
+    if start + count > size:
+        raise ConfigError(f"case index must be in [0, {size}) for split {split!r}, but {start_name} {start} with "
+                          f"{count_name} {count} reaches case {start + count - 1}")
+    return range(start, start + count)
 
 
 @dataclass(frozen=True)
@@ -233,6 +251,7 @@ __all__ = [
     "SCENARIOS",
     "Scene",
     "ScenarioError",
+    "case_range",
     "case_seed",
     "circle_crossing",
     "make_scene",

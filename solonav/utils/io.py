@@ -82,9 +82,35 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def check_writable(path: str | os.PathLike, name: str = "output") -> Path:
+    """``path`` as a Path if a file can be written there, else ConfigError naming ``name`` and the path: the path is
+    a folder, a file stands where a folder should be, or the nearest existing folder refuses a new file (tried
+    with a temporary file, removed at once: permission bits say nothing for root or on /proc). Call it before
+    the work whose result goes there."""
+    from solonav.utils.validation import ConfigError
+
+    target = Path(path)
+    if target.is_dir():
+        raise ConfigError(f"{name}: {str(path)!r} is a folder, not a file")
+    folder = target.parent
+    while not folder.exists() and not folder.is_symlink():
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ConfigError(f"{name}: cannot write {str(path)!r}: {str(folder)!r} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise ConfigError(f"{name}: cannot write {str(path)!r}: cannot create a file in {str(folder)!r} "
+                          f"({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return target
+
+
 def picture_format(path: str | os.PathLike, name: str = "picture") -> str:
     """The matplotlib format named by a picture path's suffix (PNG without one); a suffix that matplotlib cannot
-    write raises ConfigError naming ``name`` and the path, before any work is done."""
+    write, or a path where no file can be written (:func:`check_writable`), raises ConfigError naming ``name`` and
+    the path, before any work is done."""
     from matplotlib.backend_bases import FigureCanvasBase
 
     from solonav.utils.validation import ConfigError
@@ -94,6 +120,7 @@ def picture_format(path: str | os.PathLike, name: str = "picture") -> str:
     if fmt not in supported:
         raise ConfigError(f"{name}: cannot write a picture as {fmt!r} ({str(path)!r}); use a suffix of "
                           + ", ".join(f".{s}" for s in sorted(supported)))
+    check_writable(path, name)
     return fmt
 
 

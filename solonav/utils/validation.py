@@ -36,6 +36,20 @@ def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
     return number
 
 
+MAX_LEARNING_RATE = 1.0
+
+
+def check_learning_rate(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise ConfigError unless it is an Adam learning rate in (0, 1]: Adam moves
+    every weight by about the learning rate at every step, so a larger one only runs away (``--lr 1e6`` would
+    otherwise save weights of 1e7 without a word)."""
+    rate = check_positive(name, value)
+    if rate > MAX_LEARNING_RATE:
+        raise ConfigError(f"{name} must be at most {MAX_LEARNING_RATE:g} (Adam moves every weight by about the "
+                          f"learning rate at each step), got {value!r}")
+    return rate
+
+
 def check_in(name: str, value: Any, allowed: Iterable[Any]) -> Any:
     """Return ``value`` if it is one of ``allowed``, else raise ConfigError listing the choices."""
     allowed = list(allowed)

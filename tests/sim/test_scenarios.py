@@ -74,3 +74,19 @@ def test_human_num_option_and_unknown_option():
 def test_overcrowded_scene_fails_clearly_after_bounded_retries():
     with pytest.raises(ScenarioError, match="could not place human .* after 200 tries"):
         circle_crossing(0, human_num=60, max_tries=200)
+
+
+def test_a_case_range_past_its_split_is_refused_naming_both_ends():
+    from solonav.sim.scenarios import case_range
+
+    assert case_range("test", 498, 2) == range(498, 500)
+    with pytest.raises(ConfigError, match=r"case index must be in \[0, 500\) for split 'test', but start 499 with "
+                                          r"episodes 3 reaches case 501"):
+        case_range("test", 499, 3)
+    with pytest.raises(ConfigError, match="episodes must be >= 1, got 0"):
+        case_range("val", 0, 0)
+
+
+def test_a_scene_that_cannot_be_placed_is_a_config_error():
+    with pytest.raises(ConfigError, match="could not place human"):
+        make_scene("circle_crossing", "test", 0, human_num=1000)

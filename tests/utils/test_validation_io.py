@@ -122,3 +122,28 @@ def test_config_from_dict_converts_nested_numbers_by_field_type():
 def test_config_from_dict_refuses_wrong_kinds_by_name(data, message):
     with pytest.raises(ConfigError, match=message):
         config_from_dict(WorldConfig, data)
+
+
+def test_a_learning_rate_above_one_is_refused_by_name():
+    from solonav.irl.train import TrainConfig
+    from solonav.predict.train import TrainConfig as PredictTrainConfig
+    from solonav.utils.validation import check_learning_rate
+
+    assert check_learning_rate("lr", "1e-3") == 1e-3 and check_learning_rate("lr", 1) == 1.0
+    for config in (TrainConfig, PredictTrainConfig):
+        with pytest.raises(ConfigError, match=r"train.lr must be at most 1 \(Adam .*\), got 1000000.0"):
+            config(lr=1e6)
+        with pytest.raises(ConfigError, match="train.lr must be > 0"):
+            config(lr=0.0)
+
+
+def test_write_checks_refuse_unwritable_paths_and_leave_nothing(tmp_path):
+    from solonav.utils.io import check_writable
+
+    (tmp_path / "file").write_text("")
+    assert check_writable(tmp_path / "new" / "deeper" / "x.png") == tmp_path / "new" / "deeper" / "x.png"
+    with pytest.raises(ConfigError, match=r"--out: cannot write '.*file/x.png': '.*file' is not a folder"):
+        check_writable(tmp_path / "file" / "x.png", "--out")
+    with pytest.raises(ConfigError, match="--out: '.*' is a folder, not a file"):
+        check_writable(tmp_path, "--out")
+    assert [p.name for p in tmp_path.iterdir()] == ["file"]
