@@ -93,15 +93,20 @@ def test_render_refuses_an_output_path_it_cannot_write_before_the_episode(tmp_pa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.png"]  # nothing written, no probe left behind
 
 
-def test_a_closed_output_pipe_is_one_line_and_exit_code_2(capsys, monkeypatch):
+@pytest.mark.parametrize("buffered", [False, True])
+def test_a_closed_output_pipe_is_one_line_and_exit_code_2(capsys, monkeypatch, buffered):
     import sys
 
     class ClosedPipe:
+        """A pipe whose reader has gone: writing fails, or (buffered) only flushing does."""
+
         def write(self, text):
-            raise BrokenPipeError(32, "Broken pipe")
+            if not buffered:
+                raise BrokenPipeError(32, "Broken pipe")
 
         def flush(self):
-            pass
+            if buffered:
+                raise BrokenPipeError(32, "Broken pipe")
 
     monkeypatch.setattr(sys, "stdout", ClosedPipe())
     assert main(["eval", "--policy", "straight", "--episodes", "1", "--workers", "1", "--json"]) == 2

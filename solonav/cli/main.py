@@ -408,7 +408,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         _check_workers(args)
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a reader that has gone shows here, not as a traceback in the flush at exit
+        return code
     except ConfigError as exc:
         print(f"solonav {args.command}: error: {exc}", file=sys.stderr)
         return 2
