@@ -175,6 +175,9 @@ class PeopleIds:
     def __call__(self, name: str) -> int:
         return self._ids.setdefault(str(name), len(self._ids))
 
+    def __len__(self) -> int:
+        return len(self._ids)
+
     def name_of(self, person_id: int) -> str:
         for name, value in self._ids.items():
             if value == person_id:

@@ -93,12 +93,15 @@ class PlannerCore:
         self.odom: Stamped | None = None
         self.people: Stamped | None = None
         self.goal: np.ndarray | None = None
+        self.plan_end: np.ndarray | None = None
         self.last_planned: float | None = None
         self.last: Decision | None = None
         self.steps = 0
 
     # --- inputs -------------------------------------------------------------------------------------------------
     def set_scan(self, scan: LidarScan, stamp: float, now: float) -> None:
+        if self.last_planned is not None and stamp < self.last_planned:  # the clock jumped back (a new sim run)
+            self.last_planned = None
         self.scan = Stamped(scan, stamp, now)
 
     def set_odom(self, odom: Odom, stamp: float, now: float) -> None:
@@ -112,7 +115,10 @@ class PlannerCore:
         goal = np.asarray(goal, dtype=float).reshape(2)
         if not np.all(np.isfinite(goal)):
             raise ConfigError(f"goal must be finite, got {goal.tolist()}")
+        if waypoints is None and self.plan_end is not None and np.allclose(goal, self.plan_end, atol=1e-3):
+            return  # the goal of the plan being followed (the global planner's /plan came first)
         self.goal = goal
+        self.plan_end = None if waypoints is None else goal
         if self.policy is not None:
             self.policy.reset(episode_info(1.0 / self.params.rate, self.params.body))
             self.policy.set_waypoints(waypoints)
@@ -147,6 +153,14 @@ class PlannerCore:
             return False
         return not self.params.wait_for_people or (self.people is not None and self.people.stamp >= earliest)
 
+    def repeat(self) -> Decision | None:
+        """The last cycle's decision when the newest scan is the one it planned on (a sender that missed the
+        answer sends the same scan again), else None."""
+        last = self.last
+        if last is None or last.stamp is None or self.scan is None or self.scan.stamp != last.stamp:
+            return None
+        return last
+
     def watchdog(self, now: float) -> Decision | None:
         """The zero command when inputs are stale, the model failed or there is no goal; None when all is well."""
         if self.policy is None:
@@ -166,10 +180,9 @@ class PlannerCore:
             return held
         scan, odom = self.scan.value, self.odom.value
         self.last_planned = self.scan.stamp
-        people = self.people.value if self.people is not None else PeopleTracks(np.zeros(0, np.int64),
-                                                                                np.zeros((0, 2)), np.zeros((0, 2)))
-        if self.people is not None and now - self.people.received > self.params.stale_timeout:
-            people = PeopleTracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)))
+        people = PeopleTracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)))
+        if self.people is not None and now - self.people.received <= self.params.stale_timeout:
+            people = self.people.value  # people older than stale_timeout have moved on: none are used
         obs = observation(self.scan.stamp, odom, self.goal, scan, people, self.params.body, self.steps)
         self.steps += 1
         distance = float(np.hypot(*(self.goal - odom.position)))

@@ -152,6 +152,10 @@ class PlannerNode:
             self.warn("scan-" + note.split()[1], f"/scan: {note}")
         with self.lock:
             self.core.set_scan(report.scan, self.stamp_of(msg.header), self.now())
+            again = self.core.repeat()
+        if again is not None:
+            self.publish(again)
+            return
         self.cycle()
 
     def on_odom(self, msg) -> None:

@@ -79,15 +79,18 @@ class RosRobot:
             self.twist = (msg.linear.x, msg.linear.y, msg.angular.z)
             self.twist_time = time.monotonic()
 
-    def wait_for_planner(self, timeout: float) -> None:
-        """Block until a planner is subscribed to the scan and (lock-step) publishes commands."""
+    def wait_for_planner(self, timeout: float, subscribers: int = 1) -> None:
+        """Block until ``subscribers`` nodes (a planner, a recorder) take /scan and (lock-step) a planner publishes
+        stamped commands."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not self.rospy.is_shutdown():
-            if self.scan_pub.get_num_connections() and (not self.lockstep or self.sub.get_num_connections()):
+            if self.scan_pub.get_num_connections() >= subscribers and (not self.lockstep
+                                                                       or self.sub.get_num_connections()):
                 return
             time.sleep(0.05)
-        raise ConfigError(f"no planner connected to /scan{' and its stamped commands' if self.lockstep else ''} "
-                          f"within {timeout} s (start `solonav ros planner`)")
+        raise ConfigError(f"fewer than {subscribers} subscribers to /scan"
+                          f"{' or no stamped commands' if self.lockstep else ''} within {timeout} s (start "
+                          "`solonav ros planner`)")
 
     # --- the policy protocol ------------------------------------------------------------------------------------
     def reset(self, info: EpisodeInfo) -> None:
@@ -99,7 +102,7 @@ class RosRobot:
         from solonav.ros.messages import odom_msg, people_msg, scan_msg
 
         robot = observation.robot
-        self.clock_pub.publish(self._clock(stamp))
+        self._tick(stamp)
         body = rotate(robot.velocity, -robot.heading)
         odom = Odom(float(robot.position[0]), float(robot.position[1]), float(robot.heading), float(body[0]),
                     float(body[1]), float(robot.w) if robot.kinematics == "unicycle" else 0.0)
@@ -117,11 +120,10 @@ class RosRobot:
         from solonav.ros.messages import header, pose
 
         rospy = self.rospy
-        t = self.offset + observation.time
-        stamp = rospy.Time.from_sec(t)
+        stamp = rospy.Time.from_sec(self.offset + observation.time) if self.lockstep else rospy.Time.now()
         if self.goal is None or not np.array_equal(self.goal, observation.robot.goal):
             self.goal = observation.robot.goal.copy()
-            self.clock_pub.publish(self._clock(stamp))
+            self._tick(stamp)
             self.goal_pub.publish(PoseStamped(header=header(self.frame, stamp), pose=pose(*self.goal)))
             time.sleep(0.1)  # let the goal reach the planner before the first scan (a retry covers a miss)
         with self.lock:
@@ -134,10 +136,12 @@ class RosRobot:
             twist = self._latest()
         return command_from_twist(*twist, observation.robot.heading, self.info.robot.kinematics)
 
-    def _clock(self, stamp):
+    def _tick(self, stamp) -> None:
+        """Publish sim time (lock-step only: with --realtime every node keeps its wall clock)."""
         from rosgraph_msgs.msg import Clock
 
-        return Clock(clock=stamp)
+        if self.lockstep:
+            self.clock_pub.publish(Clock(clock=stamp))
 
     def _await(self, observation: Observation, stamp) -> tuple[float, float, float]:
         deadline = time.monotonic() + self.command_timeout
@@ -166,26 +170,28 @@ class RosRobot:
 
 def run(args) -> int:
     """Run ``args.episodes`` cases from ``args.index`` through ROS and print their outcomes."""
-    from std_msgs.msg import String
-
     from solonav.eval.metrics import aggregate
     from solonav.eval.runner import EpisodeSpec, run_episode
     from solonav.sim.world import World
 
     rospy = import_rospy()
+    from std_msgs.msg import String
+
     if not args.realtime:
         rospy.set_param("/use_sim_time", True)
     rospy.init_node("solonav_sim", disable_signals=False)
     outcome_pub = rospy.Publisher("~outcome", String, queue_size=10, latch=True)
     robot = RosRobot(rospy, frame=args.frame, base_frame=args.base_frame, lockstep=not args.realtime,
                      speed=args.speed, command_timeout=args.command_timeout)
-    robot.wait_for_planner(args.startup_timeout)
+    robot.wait_for_planner(args.startup_timeout, args.subscribers)
     world = World(args.world_config)
     options = (("human_num", args.humans),) if args.humans is not None else ()
     results = []
     for k in range(args.episodes):
         spec = EpisodeSpec(args.scenario, args.split, args.index + k, options)
         result = run_episode(world, robot, spec)
+        final = world.observe()  # the end state, as a robot's sensors would show it
+        robot.publish(final, rospy.Time.from_sec(robot.offset + final.time) if robot.lockstep else rospy.Time.now())
         robot.end_episode(world.time)
         line = json.dumps({"scenario": spec.scenario, "split": spec.split, "index": spec.index,
                            **result.metrics.to_dict()})
@@ -196,6 +202,6 @@ def run(args) -> int:
         summary = aggregate([r.metrics for r in results])
         summary.update(policy="ros", scenario=args.scenario, split=args.split, visible=world.robot_config.visible)
         print(json.dumps(summary), flush=True)
-    robot.clock_pub.publish(robot._clock(rospy.Time.from_sec(robot.offset)))
+    robot._tick(rospy.Time.from_sec(robot.offset))
     time.sleep(0.2)  # let the latched outcome and the last clock go out
     return 0
