@@ -211,7 +211,42 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="scripted keys, one per step, no window: e.g. \"up*4,.,left,space\"")
     _add_world_args(p)
     p.set_defaults(func=cmd_teleop)
+
+    p = sub.add_parser("import-bag", help="a ROS 1 bag of a person driving a robot (/scan, /odom, /people, "
+                                          "/cmd_vel) as a demonstration episode (needs rosbags, not ROS)")
+    p.add_argument("bag", help="the .bag file")
+    p.add_argument("--out", required=True, help="dataset folder (created if needed)")
+    p.add_argument("--split", default="train", choices=CASE_SPLITS, help="the dataset split of the episode")
+    p.add_argument("--dt", type=float, default=0.25, help="resampling step (s of bag time)")
+    p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
+    p.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
+    p.add_argument("--demonstrator", default="teleop", help="name recorded as the episode's demonstrator")
+    p.add_argument("--laser-x", type=float, default=0.0, help="the laser's offset on the base (m, forward)")
+    p.add_argument("--laser-y", type=float, default=0.0)
+    p.add_argument("--laser-yaw", type=float, default=0.0)
+    p.set_defaults(func=cmd_import_bag)
     return demos
+
+
+def cmd_import_bag(args: argparse.Namespace) -> int:
+    """``solonav demos import-bag``: one bag -> one episode in a dataset folder."""
+    try:
+        from solonav.ros.bag import import_bag
+        from solonav.ros.core import InputError, LaserMount
+    except ImportError as exc:
+        raise ConfigError(f"import-bag needs the rosbags package ({exc}): pip install -c constraints.txt "
+                          "-e '.[ros]'") from None
+    try:
+        mount = LaserMount(args.laser_x, args.laser_y, args.laser_yaw)
+    except InputError as exc:
+        raise ConfigError(f"--laser-x/--laser-y/--laser-yaw: {exc}") from None
+    if not args.radius > 0:
+        raise ConfigError(f"--radius must be > 0, got {args.radius}")
+    episode_id, record = import_bag(args.bag, args.out, split=args.split, dt=args.dt, kinematics=args.kinematics,
+                                    radius=args.radius, mount=mount, demonstrator=args.demonstrator)
+    print(f"episode {episode_id}: {record.n_steps} steps of {args.dt} s, {len(record.human_radius)} people, "
+          f"outcome {record.meta['outcome']} -> {args.out} ({args.split})")
+    return 0
 
 
 __all__ = ["register"]

@@ -380,6 +380,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     register_predict(sub)
 
+    from solonav.cli.ros import register as register_ros
+
+    register_ros(sub)
     return parser
 
 
@@ -404,8 +407,10 @@ def _silence_stdout() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run one command; bad input (ConfigError, ScenarioError among them) is one line on stderr and exit code 2, and
     so is a reader that closed the output early (``solonav demos info DIR | head``)."""
+    from solonav.cli.ros import strip_remappings
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(strip_remappings(sys.argv[1:] if argv is None else argv))
     try:
         _check_workers(args)
         code = args.func(args)
