@@ -48,24 +48,53 @@ def map_obstacles(occupancy_map: OccupancyMap, unknown_is_obstacle: bool = True)
 
 
 def free_points(occupancy_map: OccupancyMap, count: int, clearance: float, rng: np.random.Generator,
-                avoid: np.ndarray | None = None, spacing: float = 0.8) -> np.ndarray:
-    """``count`` random points with at least ``clearance`` to obstacles, ``spacing`` apart and from ``avoid``."""
+                avoid: np.ndarray | None = None, spacing: float = 0.8, what: str = "people") -> np.ndarray:
+    """``count`` random points with at least ``clearance`` to obstacles, ``spacing`` apart and from ``avoid``.
+
+    Cell centres are drawn uniformly from the free cells, in batches, and each is kept if no point kept so far (or
+    in ``avoid``) lies within ``spacing``, looked up in a hash grid of ``spacing`` cells, so the work is linear
+    in the number of draws (at most 50 per point). More points than the free space can hold at that spacing (one per
+    square of side spacing / sqrt 2 holding a free cell centre) are refused at once. ``what`` names the points in
+    the error messages.
+    """
     field_ = occupancy_map.distance_field()
     cells = np.argwhere(field_ >= clearance)
     if len(cells) == 0:
         raise ConfigError(f"the map has no free space with {clearance} m clearance")
-    chosen: list[np.ndarray] = []
+    centres = occupancy_map.cell_to_world(cells)
+    # No two points closer than spacing share a half-open square of side spacing / sqrt 2: an upper bound.
+    capacity = len(np.unique(np.floor(centres / (spacing / math.sqrt(2))), axis=0))
+    if count > capacity:
+        raise ConfigError(f"cannot place {count} {what} {spacing} m apart: the map's free space with {clearance} m "
+                          f"clearance holds at most {capacity}")
+    buckets: dict[tuple[int, int], list[tuple[float, float]]] = {}
+
+    def bucket(x: float, y: float) -> tuple[int, int]:
+        return math.floor(x / spacing), math.floor(y / spacing)
+
+    def clear(x: float, y: float) -> bool:
+        bx, by = bucket(x, y)
+        return all(math.sqrt((x - qx) * (x - qx) + (y - qy) * (y - qy)) >= spacing
+                   for i in (-1, 0, 1) for j in (-1, 0, 1) for qx, qy in buckets.get((bx + i, by + j), ()))
+
     taken = np.zeros((0, 2)) if avoid is None else np.asarray(avoid, dtype=float).reshape(-1, 2)
-    for _ in range(50 * max(count, 1)):
-        if len(chosen) == count:
-            break
-        p = occupancy_map.cell_to_world(cells[rng.integers(len(cells))])
-        if len(taken) == 0 or np.min(np.linalg.norm(taken - p, axis=1)) >= spacing:
-            chosen.append(p)
-            taken = np.vstack([taken, p])
+    for x, y in taken.tolist():
+        buckets.setdefault(bucket(x, y), []).append((x, y))
+    chosen: list[tuple[float, float]] = []
+    budget = 50 * max(count, 1)
+    while len(chosen) < count and budget > 0:
+        batch = min(budget, max(64, 2 * (count - len(chosen))))
+        budget -= batch
+        for x, y in centres[rng.integers(len(cells), size=batch)].tolist():
+            if clear(x, y):
+                chosen.append((x, y))
+                buckets.setdefault(bucket(x, y), []).append((x, y))
+                if len(chosen) == count:
+                    break
     if len(chosen) < count:
-        raise ConfigError(f"could not place {count} people {spacing} m apart in the map's free space")
-    return np.array(chosen).reshape(-1, 2)
+        raise ConfigError(f"could not place {count} {what} {spacing} m apart in the map's free space "
+                          f"(placed {len(chosen)} in {50 * max(count, 1)} draws)")
+    return np.array(chosen, dtype=float).reshape(-1, 2)
 
 
 @dataclass
@@ -114,7 +143,8 @@ def navigate(occupancy_map: OccupancyMap, start, goals, *, policy: SoloPlanner, 
     order = [int(i) for i in order]
     obstacles = map_obstacles(occupancy_map)
     rng = np.random.default_rng(seed)
-    spots = free_points(occupancy_map, max(humans, 1) * 4, 0.5, rng, avoid=np.vstack([start, goals]), spacing=0.8)
+    spots = free_points(occupancy_map, max(humans, 1) * 4, 0.5, rng, avoid=np.vstack([start, goals]), spacing=0.8,
+                        what=f"points (a start, a goal and 2 more goals for each of {humans} pedestrians)")
     human_pos, human_goal = spots[:humans], spots[humans:2 * humans]
     region = GoalRegion("points", tuple(map(tuple, spots.tolist())))
     legs: list[Leg] = []
