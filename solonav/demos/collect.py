@@ -21,7 +21,6 @@ approach, how much the people had to change their velocity), for ``solonav demos
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing as mp
 import sys
 from collections import Counter
 from dataclasses import dataclass
@@ -36,6 +35,7 @@ from solonav.irl.svcr import SVCRConfig, sudden_by_frame
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
 from solonav.sim.world import World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in
+from solonav.utils.workers import worker_pool
 
 SUDDEN_CHANGE = 0.5  # m/s within one step: a person's sudden velocity change (the summary's simple proxy)
 NEARBY = 2.0  # m: people this close to the robot (centre to centre) count for the nearby velocity change
@@ -142,8 +142,7 @@ def _run(jobs: list[_Job], workers: int):
         for job in jobs:
             yield run_case(job)
         return
-    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-    with ctx.Pool(min(workers, len(jobs))) as pool:
+    with worker_pool(min(workers, len(jobs))) as pool:  # its workers end with this process, even if killed
         yield from pool.imap(run_case, jobs, chunksize=max(1, len(jobs) // (workers * 8)))
 
 

@@ -2,12 +2,12 @@
 
 Workers receive picklable factories (``functools.partial`` of a constructor), build their own world and
 policy once, and return per-episode results in the order of the episode list, so the numbers never depend on
-the number of workers.
+the number of workers. The workers end with the process that started them, even when it is killed
+(:func:`solonav.utils.workers.worker_pool`).
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -17,6 +17,7 @@ from solonav.eval.metrics import EpisodeMetrics, episode_metrics
 from solonav.sim.policy import RobotPolicy
 from solonav.sim.scenarios import make_scene
 from solonav.sim.world import Trajectory, World, WorldConfig
+from solonav.utils.workers import worker_pool
 
 
 @dataclass(frozen=True)
@@ -95,9 +96,8 @@ def iter_episodes(make_policy: Callable[[], RobotPolicy], specs: Iterable[Episod
         for spec in specs:
             yield run_episode(world, policy, spec, known_map=known_map)
         return
-    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     chunk = max(1, len(specs) // (workers * 8))
-    with ctx.Pool(workers, initializer=_init_worker, initargs=(make_world, make_policy, known_map)) as pool:
+    with worker_pool(workers, _init_worker, (make_world, make_policy, known_map)) as pool:  # end with us if killed
         yield from pool.imap(_run_in_worker, specs, chunksize=chunk)
 
 

@@ -16,7 +16,6 @@ import csv
 import io
 import itertools
 import math
-import multiprocessing as mp
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -25,6 +24,7 @@ from pathlib import Path
 from solonav.utils.distributed import connect_ray
 from solonav.utils.io import atomic_write_text
 from solonav.utils.validation import ConfigError, check_in
+from solonav.utils.workers import worker_pool
 
 
 def _bool(text: str) -> bool:
@@ -173,8 +173,7 @@ def run_sweep(data: str | Path, out: str | Path, grid: Mapping[str, Sequence], *
         if workers <= 1:
             results = [_trial_star(j) for j in jobs]
         else:
-            ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-            with ctx.Pool(workers) as pool:
+            with worker_pool(workers) as pool:  # its workers end with this process, even if killed
                 results = pool.map(_trial_star, jobs)
     sign = -1.0 if HIGHER_IS_BETTER[sort_by] else 1.0
     results.sort(key=lambda r: math.inf if r[sort_by] is None or math.isnan(r[sort_by]) else sign * r[sort_by])
