@@ -13,16 +13,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from solonav.features.grid import GridPose, LocalGrid
+from solonav.sim.sensors import valid_returns
 from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
-from solonav.utils.validation import ConfigError, check_positive
+from solonav.utils.validation import ConfigError, check_finite, check_positive
 
 
 @dataclass
 class FeatureInput:
     """One instant's inputs to the feature layers (world frame unless said otherwise).
 
-    ``scan_ranges``/``scan_angles``: a LiDAR scan, angles relative to ``robot_heading`` (REP 117: inf = no return,
-    NaN = invalid). ``people``/``people_velocities``: tracked people (N, 2). ``waypoints``: the local path (K, 2).
+    ``scan_ranges``/``scan_angles``: a LiDAR scan, angles relative to ``robot_heading`` (REP 117: +inf = no return;
+    NaN, -inf and readings outside [``scan_range_min``, ``scan_range_max``] are invalid). ``people``/
+    ``people_velocities``: tracked people (N, 2). ``waypoints``: the local path (K, 2).
     ``predictions``: each person's predicted future positions (N, T, 2), or None for constant velocity.
     """
 
@@ -35,6 +37,7 @@ class FeatureInput:
     people: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     people_velocities: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     predictions: np.ndarray | None = None
+    scan_range_min: float = 0.0
 
     def cell_centers(self, grid: LocalGrid) -> np.ndarray:
         """World positions of the grid's cell centres at this pose, (H * W, 2), computed once per input."""
@@ -44,6 +47,11 @@ class FeatureInput:
         return cache[grid]
 
     def __post_init__(self) -> None:
+        self.robot_heading = check_finite("robot_heading", self.robot_heading)
+        self.scan_range_min = check_positive("scan_range_min", self.scan_range_min, allow_zero=True)
+        if not self.scan_range_max > self.scan_range_min:  # NaN too
+            raise ConfigError(f"scan_range_max must exceed scan_range_min ({self.scan_range_min}), "
+                              f"got {self.scan_range_max!r}")
         self.waypoints = _points("waypoints", self.waypoints)
         self.people = _points("people", self.people)
         self.people_velocities = _points("people_velocities", self.people_velocities)
@@ -130,7 +138,8 @@ class ObstacleLayer(FeatureLayer):
     """LiDAR returns traced with Bresenham's algorithm from the robot's cell: one-hot free / unknown / occupied.
 
     Cells a beam passes through are free; the cell a beam ends in is occupied (occupied wins over free);
-    the rest are unknown. A beam with no return (inf) frees the cells up to its range_max; a NaN beam is skipped.
+    the rest are unknown. A beam with no return (+inf) frees the cells up to its range_max; a reading that is not a
+    return (NaN, -inf, outside [range_min, range_max]: :func:`~solonav.sim.sensors.valid_returns`) is skipped.
     """
 
     name = "obstacles"
@@ -140,12 +149,13 @@ class ObstacleLayer(FeatureLayer):
         free = np.zeros(grid.n_cells, dtype=bool)
         occupied = np.zeros(grid.n_cells, dtype=bool)
         ranges = inputs.scan_ranges
-        valid = ranges >= 0  # False for NaN too
-        if valid.any():
-            ranges, angles = ranges[valid], inputs.scan_angles[valid]
-            reach = grid.extent() + grid.resolution
-            hit = ranges <= min(inputs.scan_range_max, reach)
-            length = np.minimum(ranges, min(inputs.scan_range_max, reach))
+        returns = valid_returns(ranges, inputs.scan_range_min, inputs.scan_range_max)
+        traced = returns | (ranges == np.inf)
+        if traced.any():
+            ranges, angles, returns = ranges[traced], inputs.scan_angles[traced], returns[traced]
+            limit = min(inputs.scan_range_max, grid.extent() + grid.resolution)
+            hit = returns & (ranges <= limit)
+            length = np.minimum(ranges, limit)
             rel = angles + (inputs.robot_heading - inputs.pose.yaw)
             ends = grid.local_to_cell(np.stack([length * np.cos(rel), length * np.sin(rel)], axis=1))
             # Many beams end in the same cell: trace each distinct (end cell, hit) once.

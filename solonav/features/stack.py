@@ -118,4 +118,4 @@ def inputs_from_observation(observation, waypoints: np.ndarray | None = None, *,
         people, velocities = observation.humans.positions, observation.humans.velocities
     return FeatureInput(GridPose(float(robot.position[0]), float(robot.position[1]), float(yaw)),
                         float(robot.heading), waypoints, scan.ranges, scan.angles, scan.range_max, people,
-                        velocities, predictions)
+                        velocities, predictions, scan_range_min=scan.range_min)

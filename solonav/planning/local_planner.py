@@ -145,7 +145,7 @@ class SoloPlanner:
     def act(self, observation: Observation):
         if self.info is None:
             raise RuntimeError(f"{self.name}.act called before reset")
-        robot = observation.robot
+        robot = observation.robot.check_finite()
         waypoints = self._local_waypoints(observation)
         to_next = waypoints[0] - robot.position
         if self.config.frame == "waypoint" and np.hypot(*to_next) > 1e-6:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solonav.sim.robot import ActionVW, ActionXY
+from solonav.sim.sensors import valid_returns
 from solonav.utils.validation import check_positive
 
 
@@ -79,7 +80,7 @@ def min_gaps(position: np.ndarray, velocities: np.ndarray, radius: float, people
 
 def _static_points(observation, people: np.ndarray, people_radius: float) -> np.ndarray:
     robot, scan = observation.robot, observation.scan
-    ok = np.isfinite(scan.ranges) & (scan.ranges < 3.0)
+    ok = valid_returns(scan.ranges, scan.range_min, scan.range_max) & (scan.ranges < 3.0)  # REP 117 returns
     angles = scan.angles[ok] + robot.heading
     points = robot.position + scan.ranges[ok][:, None] * np.stack([np.cos(angles), np.sin(angles)], 1)
     if len(points) and len(people):  # returns on tracked people are handled through their (moving) tracks

@@ -1,6 +1,8 @@
 """Robot sensors: a 2-D LiDAR by vectorised ray casting, and a people tracker (what a detector gives a robot).
 
 Ranges follow ROS REP 117: a beam with no return within ``range_max`` reads +inf; a dropped beam reads NaN.
+:func:`valid_returns` says which readings of any scan (simulated or a ROS ``LaserScan``) are measurements; every
+consumer of scans (the obstacle feature layer, the safety check) goes through it.
 """
 
 from __future__ import annotations
@@ -46,6 +48,14 @@ class LidarConfig:
         return np.linspace(-self.fov / 2, self.fov / 2, self.beams)
 
 
+def valid_returns(ranges: np.ndarray, range_min: float = 0.0, range_max: float = math.inf) -> np.ndarray:
+    """REP 117: a mask of the readings that are returns, finite and within [range_min, range_max]. +inf is no
+    return (nothing within range); NaN, -inf and finite readings outside the range are invalid. Both are False."""
+    ranges = np.asarray(ranges, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(ranges) & (ranges >= range_min) & (ranges <= range_max)
+
+
 @dataclass(frozen=True)
 class LidarScan:
     """One scan: ranges (m) and beam angles in the robot frame (rad)."""
@@ -56,8 +66,8 @@ class LidarScan:
     range_max: float
 
     def points(self) -> np.ndarray:
-        """Returns (hits only) as (K, 2) points in the robot frame."""
-        ok = np.isfinite(self.ranges)
+        """Returns (hits only, :func:`valid_returns`) as (K, 2) points in the robot frame."""
+        ok = valid_returns(self.ranges, self.range_min, self.range_max)
         r = self.ranges[ok]
         return np.stack([r * np.cos(self.angles[ok]), r * np.sin(self.angles[ok])], axis=1)
 

@@ -104,6 +104,15 @@ class RobotState:
     v: float = 0.0
     w: float = 0.0
 
+    def check_finite(self) -> RobotState:
+        """This state, if every number in it is finite; else ConfigError naming the first that is not (a NaN pose
+        from a broken localisation would otherwise fail deep inside a planner's grids)."""
+        for name in ("position", "velocity", "heading", "goal", "radius", "v_pref", "v", "w"):
+            value = getattr(self, name)
+            if not np.all(np.isfinite(np.asarray(value, dtype=float))):
+                raise ConfigError(f"robot.{name} must be finite, got {value!r}")
+        return self
+
 
 @dataclass(frozen=True)
 class HumanStates:

@@ -271,3 +271,26 @@ def test_every_layer_is_finite_and_in_range_for_any_input(people, scan, waypoint
     np.testing.assert_array_equal(feats[1:4].sum(0), 1.0)
     assert feats[4].min() >= -3.0 and feats[4].max() <= 0
     assert feats[5].min() >= -0.25 and feats[5].max() <= 0
+
+
+def test_obstacle_layer_and_safety_check_take_the_same_returns_of_a_scan():
+    from solonav.sim.sensors import valid_returns
+
+    ranges = np.array([0.0, 0.02, 0.05, 1.0, 10.0, 12.0, np.inf, -np.inf, np.nan, -1.0])
+    np.testing.assert_array_equal(valid_returns(ranges, 0.05, 10.0),
+                                  [0, 0, 1, 1, 1, 0, 0, 0, 0, 0])  # +inf is no return, not a return
+    # A scan of zeros below range_min (a scanner's "no reading") marks nothing occupied at the robot's cell.
+    angles = np.linspace(-math.pi, math.pi, 8, endpoint=False)
+    phi = ObstacleLayer().compute(GRID3, inputs(scan_ranges=np.zeros(8), scan_angles=angles, scan_range_min=0.05,
+                                                scan_range_max=10.0))
+    assert phi[2].sum() == 0 and phi[1].sum() == 9  # nothing occupied, nothing known
+    # Readings beyond range_max are invalid too: skipped, where +inf frees the beam's cells.
+    beyond = ObstacleLayer().compute(GRID3, inputs(scan_ranges=np.array([12.0]), scan_angles=np.array([0.0]),
+                                                   scan_range_max=10.0))
+    assert beyond[0].sum() == 0 and beyond[2].sum() == 0
+
+
+@pytest.mark.parametrize("heading", [math.nan, math.inf])
+def test_a_robot_heading_that_is_not_finite_is_refused_by_name(heading):
+    with pytest.raises(ConfigError, match="robot_heading must be finite"):
+        inputs(robot_heading=heading, scan_ranges=np.array([2.0]), scan_angles=np.array([0.0]))

@@ -251,3 +251,27 @@ def test_safety_check_outruns_someone_walking_up_from_behind():
 def test_safety_check_leaves_the_planner_alone_away_from_people():
     _, obs = observe(humans=[(6.0, 6.0)], goals=[(6.0, 9.0)])
     assert safe_command(ActionXY(0.0, 1.0), obs, 0.25).reason == "clear"
+
+
+@pytest.mark.parametrize(("field", "value"), [("heading", math.nan), ("position", np.array([0.0, math.nan])),
+                                              ("goal", np.array([math.inf, 4.0])),
+                                              ("velocity", np.array([math.nan, 0.0]))])
+def test_a_nan_in_the_robot_state_is_refused_by_name(field, value):
+    import dataclasses
+
+    planner = solo_policy()
+    world, obs = observe()
+    planner.reset(world.episode_info())
+    obs.robot = dataclasses.replace(obs.robot, **{field: value})
+    with pytest.raises(ConfigError, match=f"robot.{field} must be finite"):
+        planner.act(obs)
+
+
+def test_the_safety_check_ignores_readings_below_range_min_as_rep_117_says():
+    import dataclasses
+
+    _, obs = observe()  # nothing near the robot
+    obs.scan = dataclasses.replace(obs.scan, ranges=np.zeros_like(obs.scan.ranges))  # 0 everywhere: no readings
+    assert safe_command(ActionXY(0.0, 1.0), obs, 0.25).reason == "clear"  # no obstacle at the robot's centre
+    obs.scan = dataclasses.replace(obs.scan, ranges=np.full_like(obs.scan.ranges, obs.scan.range_min))
+    assert safe_command(ActionXY(0.0, 1.0), obs, 0.25).reason == "stop"  # returns at range_min still count
