@@ -21,6 +21,8 @@ approach, how much the people had to change their velocity), for ``solonav demos
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import sys
 from collections import Counter
 from dataclasses import dataclass
@@ -41,9 +43,31 @@ SUDDEN_CHANGE = 0.5  # m/s within one step: a person's sudden velocity change (t
 NEARBY = 2.0  # m: people this close to the robot (centre to centre) count for the nearby velocity change
 
 
-def episode_id(demonstrator: str, scenario: str, split: str, index: int) -> str:
-    """The id of a collected episode: ``<demonstrator>-<scenario>-<split>-<index:05d>``."""
-    return f"{demonstrator}-{scenario}-{split}-{int(index):05d}"
+def episode_id(demonstrator: str, scenario: str, split: str, index: int, settings: str = "") -> str:
+    """The id of a collected episode: ``<demonstrator>-<scenario>-<split>-<index:05d>``, then ``-<settings>``
+    (:func:`settings_tag`) where the collection's settings are not the defaults."""
+    return f"{demonstrator}-{scenario}-{split}-{int(index):05d}" + (f"-{settings}" if settings else "")
+
+
+def settings_tag(scenario: str, *, seed: int = 0, overrides: tuple = (), options: tuple = (),
+                 config: WorldConfig | None = None, known_map: bool = True, split_seed: int = 0) -> str:
+    """``""`` for :func:`collect`'s default settings, else 8 hex digits of a digest of every setting that changes
+    an episode's file (noise seed, demonstrator parameters, scenario options, world, known map, split seed).
+
+    So two collections of one demonstrator and case share an episode id only if they write the same file: one
+    run with other settings (say ``--humans 10``) adds its episodes beside the others instead of replacing them.
+    """
+    default = scenario_world_config(scenario)
+    default = dataclasses.replace(default, robot=dataclasses.replace(default.robot, visible=True))
+
+    def canonical(*values) -> str:
+        return json.dumps(values, sort_keys=True, default=str)
+
+    world = dataclasses.asdict(config if config is not None else default)
+    chosen = canonical(seed, overrides, options, world, known_map, split_seed)
+    if chosen == canonical(0, (), (), dataclasses.asdict(default), True, 0):
+        return ""
+    return hashlib.sha256(chosen.encode()).hexdigest()[:8]
 
 
 @dataclass(frozen=True)
@@ -58,6 +82,7 @@ class _Job:
     config: WorldConfig
     known_map: bool
     split_seed: int
+    settings: str = ""  # settings_tag of the collection
 
 
 def _check_int(name: str, value: object, minimum: int) -> int:
@@ -74,7 +99,7 @@ def run_case(job: _Job) -> tuple[EpisodeRecord, str]:
     meta = demonstrator.describe()
     meta["known_map"] = job.known_map
     record = record_episode(World(job.config), demonstrator, scene,
-                            episode_id=episode_id(job.demonstrator, job.scenario, job.split, job.index),
+                            episode_id=episode_id(job.demonstrator, job.scenario, job.split, job.index, job.settings),
                             demonstrator=meta, scenario=job.scenario, split=job.split, index=job.index,
                             known_map=job.known_map)
     record.meta["scenario_options"] = dict(job.options)
@@ -95,7 +120,8 @@ def collect(demonstrator: str, scenario: str, episodes: int, out: str | Path, *,
     config's); ``seed``: the demonstrator's noise seed; ``humans``: the scenario's number of people;
     ``workers``: processes (the results never depend on it); ``known_map``: the demonstrator is told the static
     obstacles; ``split_seed``: the dataset's train/val/test assignment; ``overrides``: demonstrator parameters.
-    Returns the episode ids in case order; an episode of the same id already in the dataset is replaced.
+    Returns the episode ids in case order (:func:`episode_id`; other settings than the defaults give other ids);
+    an episode of the same id already in the dataset is replaced (by the same file, unless the code has changed).
     """
     from solonav.demos.demonstrators import DEMONSTRATORS
 
@@ -119,8 +145,10 @@ def collect(demonstrator: str, scenario: str, episodes: int, out: str | Path, *,
     if not isinstance(config, WorldConfig):
         raise ConfigError(f"world_config must be a WorldConfig, got {type(config).__name__}")
     config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=visible))
-    jobs = [_Job(demonstrator, overrides, scenario, split, start + i, seed, options, config, known_map, split_seed)
-            for i in range(episodes)]
+    settings = settings_tag(scenario, seed=seed, overrides=overrides, options=options, config=config,
+                            known_map=known_map, split_seed=split_seed)
+    jobs = [_Job(demonstrator, overrides, scenario, split, start + i, seed, options, config, known_map, split_seed,
+                 settings) for i in range(episodes)]
     dataset = DemoDataset.open(out, create=True)
     ids = []
     bar = _progress_bar(len(jobs), f"{demonstrator} on {scenario}", progress)
@@ -249,4 +277,4 @@ def dataset_info(root: str | Path, *, stats: bool = True, robot_caused: bool = F
 
 
 __all__ = ["collect", "dataset_info", "episode_id", "episode_stats",
-           "robot_caused_changes", "run_case", "summarize"]
+           "robot_caused_changes", "run_case", "settings_tag", "summarize"]

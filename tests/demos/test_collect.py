@@ -84,12 +84,11 @@ def test_truncated_episode_is_refused_by_name_and_the_rest_loads(tmp_path, capsy
 
 
 def test_invisible_robot_leaves_the_people_unmoved(tmp_path):
-    collect("careful", "circle_crossing", 2, tmp_path / "ds", split="val", visible=False, progress=False)
-    collect("reckless", "circle_crossing", 2, tmp_path / "ds", split="val", visible=False, progress=False)
+    ids = {name: collect(name, "circle_crossing", 2, tmp_path / "ds", split="val", visible=False, progress=False)
+           for name in ("careful", "reckless")}
     records = {r.episode_id: r for r in DemoDataset.open(tmp_path / "ds").episodes()}
     for i in range(2):
-        careful = records[f"careful-circle_crossing-val-{i:05d}"]
-        reckless = records[f"reckless-circle_crossing-val-{i:05d}"]
+        careful, reckless = records[ids["careful"][i]], records[ids["reckless"][i]]
         assert careful.meta["robot_visible"] is False
         k = min(len(careful.times), len(reckless.times))
         np.testing.assert_array_equal(careful.human_pos[:k], reckless.human_pos[:k])

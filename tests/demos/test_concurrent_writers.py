@@ -13,15 +13,15 @@ from pathlib import Path
 
 import pytest
 
-from solonav.demos.collect import dataset_info, episode_id
+from solonav.demos.collect import dataset_info, episode_id, settings_tag
 from solonav.demos.recording import MANIFEST, DemoDataset, load_episode
 from tests.demos.test_samples_recording import straight_record
 
 
-def _collect(out: Path, demonstrator: str, start: int, episodes: int) -> subprocess.Popen:
+def _collect(out: Path, demonstrator: str, start: int, episodes: int, *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "solonav.cli.main", "demos", "collect", "--demonstrator",
                              demonstrator, "--episodes", str(episodes), "--start", str(start), "--split", "val",
-                             "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                             "--out", str(out), "--quiet", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
 def _listed(out: Path) -> set[str]:
@@ -53,6 +53,40 @@ def test_three_concurrent_collects_into_one_folder_list_every_episode(tmp_path, 
 
     assert solonav_main(["demos", "info", str(out)]) == 0
     assert "ds: 15 episodes" in capsys.readouterr().out
+
+
+def test_concurrent_collects_of_one_demonstrator_with_other_settings_keep_both(tmp_path):
+    """Same demonstrator, same cases, other settings: other episodes, so other ids (none replaces another)."""
+    out = tmp_path / "ds"
+    runs = [_collect(out, "normal", 0, 4), _collect(out, "normal", 0, 4, "--humans", "10"),
+            _collect(out, "normal", 0, 4, "--seed", "3"), _collect(out, "normal", 2, 4)]  # the last overlaps the first
+    for process in runs:
+        assert process.wait(timeout=120) == 0, process.stderr.read().decode()
+    tags = ["", settings_tag("circle_crossing", options=(("human_num", 10),)), settings_tag("circle_crossing", seed=3)]
+    assert len(set(tags)) == 3
+    expected = {episode_id("normal", "circle_crossing", "val", i, tag) for tag in tags for i in range(4)}
+    expected |= {episode_id("normal", "circle_crossing", "val", i) for i in (4, 5)}
+    assert _listed(out) == expected  # 14: cases 2 and 3 of the default settings were written twice, identically
+    records = {r.episode_id: r for r in _check_whole(out).episodes()}
+    people = {tag: records[episode_id("normal", "circle_crossing", "val", 0, tag)].human_pos.shape[1] for tag in tags}
+    assert people == {tags[0]: 5, tags[1]: 10, tags[2]: 5}
+
+
+def test_settings_tag_is_empty_for_the_defaults_and_names_every_other_setting():
+    import dataclasses
+
+    from solonav.sim.world import scenario_world_config
+
+    assert settings_tag("circle_crossing") == "" and settings_tag("hall") == ""
+    world = scenario_world_config("circle_crossing")
+    visible = dataclasses.replace(world, robot=dataclasses.replace(world.robot, visible=True))
+    assert settings_tag("circle_crossing", config=visible) == ""  # the defaults, spelt out
+    others = [settings_tag("circle_crossing", seed=1), settings_tag("circle_crossing", overrides=(("speed", 0.8),)),
+              settings_tag("circle_crossing", options=(("human_num", 10),)), settings_tag("circle_crossing",
+              config=dataclasses.replace(visible, time_limit=40.0)), settings_tag("circle_crossing", known_map=False),
+              settings_tag("circle_crossing", split_seed=2)]
+    assert all(len(tag) == 8 for tag in others) and len(set(others)) == len(others)
+    assert settings_tag("circle_crossing", seed=1) == others[0]  # stable
 
 
 def test_a_collect_killed_mid_run_loses_nothing_of_its_neighbour(tmp_path):
