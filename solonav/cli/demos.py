@@ -206,7 +206,8 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="each arrow press adds speed (increment) or held arrows drive at full speed (hold)")
     p.add_argument("--speed-step", type=float, default=0.25, help="m/s per arrow press (increment mode)")
     p.add_argument("--time-scale", type=float, default=1.0, help="simulated seconds per second (1 = real time)")
-    p.add_argument("--episode-id", default=None, help="default keyboard-<scenario>-<split>-<index>")
+    p.add_argument("--episode-id", default=None,
+                   help="default keyboard-<scenario>-<split>-<index>-<take>, take: a digest of the commands driven")
     p.add_argument("--headless-keys", default=None, metavar="KEYS",
                    help="scripted keys, one per step, no window: e.g. \"up*4,.,left,space\"")
     _add_world_args(p)

@@ -25,6 +25,7 @@ tested. :func:`run_key_script` drives a session from a scripted key list (``solo
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import os
 import sys
@@ -223,7 +224,8 @@ class TeleopSession:
         self.policy.reset(self.world.episode_info())
         self.commands: list[Command] = []
         self.last_event = Event.NOTHING
-        if not self.episode_id:
+        self._named = bool(self.episode_id)
+        if not self.episode_id:  # completed by record(): two takes of one case must not share an id
             self.episode_id = f"keyboard-{self.scenario}-{self.split}-{int(self.index):05d}"
 
     @property
@@ -257,7 +259,12 @@ class TeleopSession:
         return "aborted" if self.policy.quit_requested else "running"
 
     def record(self) -> EpisodeRecord:
-        """The finished episode as an EpisodeRecord (an abandoned or unfinished one cannot be recorded)."""
+        """The finished episode as an EpisodeRecord (an abandoned or unfinished one cannot be recorded).
+
+        Without an ``episode_id`` given, its id is ``keyboard-<scenario>-<split>-<index:05d>-<take>``, ``take``
+        8 hex digits of a digest of the commands driven: another operator's take of the same case (or another
+        take of one's own) gets another id, so neither replaces the other in a dataset.
+        """
         if not self.world.done:
             raise ConfigError(f"episode {self.episode_id} is {self.outcome}, not finished; only an episode that "
                               "ended (success, collision or timeout) is recorded")
@@ -266,6 +273,11 @@ class TeleopSession:
                                 demonstrator=self.policy.describe(), scenario=self.scenario, split=self.split,
                                 index=self.index)
         record.meta.update(self.meta)
+        if not self._named:
+            take = hashlib.sha256(np.ascontiguousarray(record.commands, dtype=float).tobytes()).hexdigest()[:8]
+            self.episode_id = f"keyboard-{self.scenario}-{self.split}-{int(self.index):05d}-{take}"
+            self._named = True
+            record.meta["episode_id"] = self.episode_id
         live = self.world.trajectory()
         if not (np.array_equal(live.robot_pos, record.robot_pos) and np.array_equal(live.human_pos, record.human_pos)):
             raise RuntimeError("replaying the teleoperated commands did not reproduce the episode")

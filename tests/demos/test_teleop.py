@@ -156,8 +156,16 @@ def test_cli_teleop_refuses_without_display_and_runs_scripted(tmp_path, monkeypa
     assert _cli(["demos", "teleop", "--humans", "0", "--split", "val", "--out", out, "--headless-keys", "up*4"]) == 0
     assert "success" in capsys.readouterr().out
     (record,) = DemoDataset.open(out).episodes()
-    assert record.episode_id == "keyboard-circle_crossing-val-00000"
+    assert record.episode_id.startswith("keyboard-circle_crossing-val-00000-") and len(record.episode_id) == 43
     assert record.meta["robot_visible"] is True and record.meta["input"] == "script"
+    # Another take of the same case (another operator's, say) is kept beside the first, not written over it;
+    # the same take again is the same file under the same id.
+    for keys in ("up*3,left,right", "up*4"):
+        assert _cli(["demos", "teleop", "--humans", "0", "--split", "val", "--out", out, "--headless-keys", keys]) == 0
+    takes = {r.episode_id: r for r in DemoDataset.open(out).episodes()}
+    assert len(takes) == 2 and record.episode_id in takes
+    assert all(i.startswith("keyboard-circle_crossing-val-00000-") for i in takes)
+    capsys.readouterr()
     assert _cli(["demos", "teleop", "--humans", "0", "--out", out, "--headless-keys", "up,q"]) == 1
     assert "nothing written" in capsys.readouterr().out
     assert _cli(["demos", "teleop", "--out", out, "--headless-keys", "fly"]) == 2
