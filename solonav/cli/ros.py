@@ -7,6 +7,12 @@ import argparse
 from solonav.utils.validation import ConfigError
 
 
+def _point(text: str) -> tuple[float, float]:
+    from solonav.cli.main import _point as point
+
+    return point(text)
+
+
 def _sim(args: argparse.Namespace) -> int:
     from solonav.cli.main import _world_config
     from solonav.ros.sim_node import run
@@ -38,6 +44,12 @@ def _map_server(args: argparse.Namespace) -> int:
     return run_map_server(args)
 
 
+def _launch(args: argparse.Namespace) -> int:
+    from solonav.ros.launch import launch
+
+    return launch(args.file, args.launch_args)
+
+
 def _picture(args: argparse.Namespace) -> int:
     from solonav.ros.picture import run
 
@@ -67,6 +79,10 @@ def register(sub) -> None:
     p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
     p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
     p.add_argument("--time-limit", type=float, default=None)
+    p.add_argument("--map", default=None,
+                   help="map_server YAML: roam its map with --humans social-force people from --start; goals come "
+                        "through ROS (the global planner, RViz) and the episode runs until a collision or shutdown")
+    p.add_argument("--start", type=_point, default=(2.0, 7.0), help="--map: the robot's start X,Y (m)")
     p.add_argument("--realtime", action="store_true",
                    help="step every time_step / --speed wall seconds with the latest /cmd_vel (default: lock-step "
                         "with the planner's stamped commands, on sim time)")
@@ -83,12 +99,20 @@ def register(sub) -> None:
     p.add_argument("--robot-radius", type=float, default=0.3, help="default of ~robot_radius (m)")
     p.add_argument("--goal-tolerance", type=float, default=0.5, help="default of ~goal_tolerance (m): next leg")
     p.add_argument("--frame", default="map", help="default of ~frame: the map's frame")
+    p.add_argument("--goals", type=_point, nargs="*", default=[],
+                   help="X,Y ... goals to visit (in the order of least travel) once /map and /odom arrive")
     p.set_defaults(func=_global_planner)
 
     p = group.add_parser("map-server", help="publish a map_server map (YAML + image) latched on /map")
     p.add_argument("map", help="map YAML (e.g. solonav/data/maps/office.yaml)")
     p.add_argument("--frame", default="map")
     p.set_defaults(func=_map_server)
+
+    p = group.add_parser("launch", help="roslaunch a solonav launch file (default: the whole stack on the office map)")
+    p.add_argument("file", nargs="?", default="solonav.launch",
+                   help="a launch file of solonav's package (solonav/ros/package/launch) or a path")
+    p.add_argument("launch_args", nargs=argparse.REMAINDER, help="roslaunch arguments, e.g. rviz:=true humans:=10")
+    p.set_defaults(func=_launch)
 
     p = group.add_parser("picture", help="listen to the topics for a while and draw them (an RViz-like picture)")
     p.add_argument("--out", default="out/ros.png", help="PNG path")
@@ -99,5 +123,7 @@ def register(sub) -> None:
 
 def strip_remappings(argv: list[str]) -> list[str]:
     """The command line without ROS remapping arguments (``name:=value``, added by roslaunch), which rospy reads
-    from ``sys.argv`` itself."""
+    from ``sys.argv`` itself; ``solonav ros launch`` keeps its own (they are roslaunch's arguments)."""
+    if argv[:2] == ["ros", "launch"]:
+        return argv
     return [a for a in argv if ":=" not in a]

@@ -115,6 +115,10 @@ def scan_from_fields(ranges, angle_min: float, angle_increment: float, range_min
             raise InputError(f"scan has {len(ranges)} ranges but its angles (angle_min {angle_min:.4f}, angle_max "
                              f"{angle_max:.4f}, angle_increment {angle_increment:.6f}) give {expected} beams")
     angles = angle_min + angle_increment * np.arange(len(ranges))
+    usable = np.isposinf(ranges) | np.isneginf(ranges) | ((ranges >= range_min) & (ranges <= range_max))
+    if not usable.any():
+        raise InputError(f"none of the scan's {len(ranges)} ranges is usable (NaN or outside [range_min {range_min}, "
+                         f"range_max {range_max}])")
     nan = np.isnan(ranges)
     too_close = np.isneginf(ranges)
     finite = np.isfinite(ranges)

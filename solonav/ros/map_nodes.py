@@ -36,12 +36,12 @@ def occupancy_map_from_msg(msg):
 
 def run_map_server(args) -> int:
     """Publish ``args.map`` latched on /map and /map_metadata until shutdown."""
-    from nav_msgs.msg import MapMetaData, OccupancyGrid
-
     from solonav.planning.maps import load_map
 
     occupancy_map = load_map(args.map)  # MapError (a ConfigError) names the file and field
     rospy = import_rospy()
+    from nav_msgs.msg import MapMetaData, OccupancyGrid
+
     from solonav.ros.messages import map_msg
 
     rospy.init_node("solonav_map_server")
@@ -57,7 +57,8 @@ def run_map_server(args) -> int:
 class GlobalPlannerNode:
     """/map + /odom + goals -> /plan, one leg at a time."""
 
-    def __init__(self, rospy, robot_radius: float, goal_tolerance: float, frame: str) -> None:
+    def __init__(self, rospy, robot_radius: float, goal_tolerance: float, frame: str,
+                 initial_goals: list | None = None) -> None:
         from geometry_msgs.msg import PoseArray, PoseStamped
         from nav_msgs.msg import OccupancyGrid, Odometry, Path
         from std_msgs.msg import String
@@ -69,6 +70,7 @@ class GlobalPlannerNode:
         self.legs: list[np.ndarray] = []
         self.leg = 0
         self.order: list[int] = []
+        self.initial = [np.asarray(g, dtype=float) for g in initial_goals or []]
         self.plan_pub = rospy.Publisher("/plan", Path, queue_size=1, latch=True)
         self.status_pub = rospy.Publisher("~status", String, queue_size=10, latch=True)
         rospy.Subscriber("/map", OccupancyGrid, self.on_map, queue_size=1)
@@ -102,9 +104,12 @@ class GlobalPlannerNode:
             return
         with self.lock:
             self.position = odom.position
+            initial, self.initial = (self.initial, []) if self.planner is not None else ([], self.initial)
             reached = self.legs and self.leg < len(self.legs) and \
                 np.hypot(*(self.legs[self.leg] - self.position)) < self.tolerance
-        if reached:
+        if initial:
+            self.start(initial, order=True)
+        elif reached:
             self.next_leg()
 
     def _frame_ok(self, header, what: str) -> bool:
@@ -171,7 +176,7 @@ def run_global_planner(args) -> int:
     radius = float(rospy.get_param("~robot_radius", args.robot_radius))
     tolerance = float(rospy.get_param("~goal_tolerance", args.goal_tolerance))
     frame = str(rospy.get_param("~frame", args.frame))
-    GlobalPlannerNode(rospy, radius, tolerance, frame)
+    GlobalPlannerNode(rospy, radius, tolerance, frame, list(args.goals))
     rospy.spin()
     return 0
 

@@ -92,6 +92,17 @@ def odom_msg(odom: Odom, frame: str, child: str, stamp) -> Odometry:
     return msg
 
 
+def tf_msg(odom: Odom, frame: str, child: str, stamp):
+    """tf2_msgs/TFMessage with the transform ``frame`` -> ``child`` of the robot's pose."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    t = TransformStamped(header=header(frame, stamp), child_frame_id=child)
+    t.transform.translation.x, t.transform.translation.y = odom.x, odom.y
+    t.transform.rotation = Quaternion(*quaternion_from_yaw(odom.yaw))
+    return TFMessage(transforms=[t])
+
+
 def people_msg(names, positions: np.ndarray, velocities: np.ndarray, frame: str, stamp):
     """people_msgs/People of tracked people (world frame), reliability 1."""
     msgs = people_msgs()

@@ -95,16 +95,28 @@ class PlannerCore:
         self.goal: np.ndarray | None = None
         self.plan_end: np.ndarray | None = None
         self.last_planned: float | None = None
+        self.problems: dict[str, str] = {}  # input -> why its last message was refused (zero velocity meanwhile)
         self.last: Decision | None = None
         self.steps = 0
 
     # --- inputs -------------------------------------------------------------------------------------------------
+    def refuse(self, source: str, reason: str) -> None:
+        """The last message of ``source`` could not be used: the robot is held still until a good one comes."""
+        self.problems[source] = reason
+        if source == "goal":
+            self.goal = None
+
+    def accept(self, source: str) -> None:
+        self.problems.pop(source, None)
+
     def set_scan(self, scan: LidarScan, stamp: float, now: float) -> None:
+        self.accept("/scan")
         if self.last_planned is not None and stamp < self.last_planned:  # the clock jumped back (a new sim run)
             self.last_planned = None
         self.scan = Stamped(scan, stamp, now)
 
     def set_odom(self, odom: Odom, stamp: float, now: float) -> None:
+        self.accept("/odom")
         self.odom = Stamped(odom, stamp, now)
 
     def set_people(self, people: PeopleTracks, stamp: float, now: float) -> None:
@@ -117,6 +129,8 @@ class PlannerCore:
             raise ConfigError(f"goal must be finite, got {goal.tolist()}")
         if waypoints is None and self.plan_end is not None and np.allclose(goal, self.plan_end, atol=1e-3):
             return  # the goal of the plan being followed (the global planner's /plan came first)
+        self.accept("goal")
+        self.last_planned = self.last = None  # the newest scan is planned on again, toward this goal
         self.goal = goal
         self.plan_end = None if waypoints is None else goal
         if self.policy is not None:
@@ -165,6 +179,8 @@ class PlannerCore:
         """The zero command when inputs are stale, the model failed or there is no goal; None when all is well."""
         if self.policy is None:
             return Decision(ZERO, Status("error", self.error))
+        if self.problems:
+            return Decision(ZERO, Status("bad_input", "; ".join(f"{k}: {v}" for k, v in sorted(self.problems.items()))))
         reason = self.stale(now)
         if reason:
             return Decision(ZERO, Status("stale", reason))
@@ -175,7 +191,8 @@ class PlannerCore:
     def plan(self, now: float) -> Decision:
         """One planning cycle on the latest inputs (call when :meth:`ready`); always returns a safe command."""
         held = self.watchdog(now)
-        if held is not None:
+        if held is not None:  # answered all the same, stamped with the scan (a lock-step sender waits for it)
+            held.stamp = self.last_planned = self.scan.stamp if self.scan is not None else None
             self.last = held
             return held
         scan, odom = self.scan.value, self.odom.value

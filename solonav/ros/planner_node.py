@@ -133,6 +133,14 @@ class PlannerNode:
             self.warned[key] = now
             (self.rospy.logerr if error else self.rospy.logwarn)(f"solonav planner: {text}")
 
+    def refuse(self, source: str, reason: str) -> None:
+        """Log a refused message and hold the robot still (zero now, and from the watchdog until a good one)."""
+        self.warn(source, f"{source} {reason}; zero velocity until a usable one", error=True)
+        with self.lock:
+            self.core.refuse(source, reason)
+            held = self.core.watchdog(self.now())
+        self.publish(held)
+
     def stamp_of(self, header) -> float:
         stamp = stamp_seconds(header.stamp)
         return stamp if stamp > 0 else self.now()
@@ -143,10 +151,7 @@ class PlannerNode:
             report = scan_from_fields(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
                                       msg.angle_max, self.core.params.mount)
         except InputError as exc:
-            self.warn("scan", f"/scan refused: {exc}; the robot stays still until a usable scan")
-            with self.lock:
-                self.core.scan = None
-            self.publish(Decision(ZERO, self.core.watchdog(self.now()).status))
+            self.refuse("/scan", f"refused: {exc}")
             return
         for note in report.warnings():
             self.warn("scan-" + note.split()[1], f"/scan: {note}")
@@ -165,7 +170,7 @@ class PlannerNode:
                                     (pose.orientation.x, pose.orientation.y, pose.orientation.z,
                                      pose.orientation.w), (twist.linear.x, twist.linear.y), twist.angular.z)
         except InputError as exc:
-            self.warn("odom", f"/odom refused: {exc}")
+            self.refuse("/odom", f"refused: {exc}")
             return
         if msg.header.frame_id and msg.header.frame_id.lstrip("/") != self.global_frame.lstrip("/"):
             self.warn("odom-frame", f"/odom is in frame {msg.header.frame_id!r}, not ~global_frame "
@@ -178,8 +183,8 @@ class PlannerNode:
         frame = msg.header.frame_id.lstrip("/")
         in_base = frame == self.base_frame.lstrip("/")
         if frame and not in_base and frame != self.global_frame.lstrip("/"):
-            self.warn("people-frame", f"/people in unknown frame {msg.header.frame_id!r} ignored (expected "
-                                      f"{self.global_frame!r} or {self.base_frame!r})")
+            self.refuse("/people", f"in unknown frame {msg.header.frame_id!r} (expected {self.global_frame!r} or "
+                                   f"{self.base_frame!r})")
             return
         people = msg.people
         names = [p.name or str(i) for i, p in enumerate(people)]
@@ -191,22 +196,26 @@ class PlannerNode:
                 tracks, notes = people_from_fields(names, positions, velocities, self.ids, in_base_frame=in_base,
                                                    odom=odom)
             except InputError as exc:
-                self.warn("people", f"/people refused: {exc}")
-                return
-            self.core.set_people(tracks, self.stamp_of(msg.header), self.now())
-        for note in notes:
-            self.warn("people-nan", f"/people: {note}")
+                reason = f"refused: {exc}"
+            else:
+                reason = "; ".join(notes)
+                if not reason:
+                    self.core.accept("/people")
+                    self.core.set_people(tracks, self.stamp_of(msg.header), self.now())
+        if reason:
+            self.refuse("/people", reason)
+            return
         self.cycle()
 
     def _global_point(self, header, x: float, y: float, what: str) -> np.ndarray | None:
         frame = header.frame_id.lstrip("/")
-        if frame and frame != self.global_frame.lstrip("/"):
-            self.warn(what, f"{what} in unknown frame {header.frame_id!r} refused: give it in ~global_frame "
-                            f"{self.global_frame!r}", error=True)
-            return None
         point = np.array([x, y], dtype=float)
+        if frame and frame != self.global_frame.lstrip("/"):
+            self.refuse("goal", f"({what}) in unknown frame {header.frame_id!r} refused: give it in ~global_frame "
+                                f"{self.global_frame!r}")
+            return None
         if not np.all(np.isfinite(point)):
-            self.warn(what, f"{what} refused: non-finite position {point.tolist()}", error=True)
+            self.refuse("goal", f"({what}) refused: non-finite position {point.tolist()}")
             return None
         return point
 
@@ -215,6 +224,7 @@ class PlannerNode:
         if goal is not None:
             with self.lock:
                 self.core.set_goal(goal)
+            self.acknowledge(goal)
             self.rospy.loginfo(f"solonav planner: new goal ({goal[0]:.2f}, {goal[1]:.2f}) in {self.global_frame}")
 
     def on_plan(self, msg) -> None:
@@ -225,6 +235,17 @@ class PlannerNode:
             return
         with self.lock:
             self.core.set_plan(np.array(points))
+        self.acknowledge(points[-1])
+
+    def acknowledge(self, goal: np.ndarray) -> None:
+        """``~status`` says which goal the planner now drives to (a lock-step simulator waits for it)."""
+        from std_msgs.msg import String
+
+        from solonav.ros.core import Status
+
+        text = Status("goal_received", "", {"goal": [float(goal[0]), float(goal[1])]}).to_json()
+        self.status_pub.publish(String(data=text))
+        self.last_status = text
 
     def on_timer(self, _event) -> None:
         with self.lock:

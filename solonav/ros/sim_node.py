@@ -36,7 +36,7 @@ class RosRobot:
 
     def __init__(self, rospy, *, frame: str = "odom", base_frame: str = "base_link", lockstep: bool = True,
                  command_topic: str = "/solonav_planner/cmd_vel_stamped", speed: float = 1.0,
-                 retry: float = 0.5, command_timeout: float = 20.0) -> None:
+                 retry: float = 0.5, command_timeout: float = 20.0, publish_goal: bool = True) -> None:
         from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
         from nav_msgs.msg import Odometry
         from rosgraph_msgs.msg import Clock
@@ -46,16 +46,29 @@ class RosRobot:
 
         self.rospy, self.frame, self.base_frame = rospy, frame, base_frame
         self.lockstep, self.speed, self.retry, self.command_timeout = lockstep, speed, retry, command_timeout
+        self.publish_goal = publish_goal
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
         self.scan_pub = rospy.Publisher("/scan", LaserScan, queue_size=5)
         self.odom_pub = rospy.Publisher("/odom", Odometry, queue_size=5)
         self.people_pub = rospy.Publisher("/people", people_msgs().People, queue_size=5)
         self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
+        try:  # python3-tf2-msgs: the robot's pose on /tf too, so RViz can draw the base-frame scan
+            from tf2_msgs.msg import TFMessage
+
+            self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=5)
+        except ImportError:
+            self.tf_pub = None
         self.answer = threading.Event()
         self.lock = threading.Lock()
         self.expected: float | None = None
         self.twist: tuple[float, float, float] | None = None
         self.twist_time = -np.inf
+        self.acked = threading.Event()
+        if publish_goal:
+            from std_msgs.msg import String
+
+            status_topic = command_topic.rsplit("/", 1)[0] + "/status"
+            self.status_sub = rospy.Subscriber(status_topic, String, self.on_status, queue_size=10)
         if lockstep:
             self.sub = rospy.Subscriber(command_topic, TwistStamped, self.on_stamped, queue_size=5)
         else:
@@ -73,6 +86,14 @@ class RosRobot:
                 t = msg.twist
                 self.twist = (t.linear.x, t.linear.y, t.angular.z)
                 self.answer.set()
+
+    def on_status(self, msg) -> None:
+        try:
+            goal = json.loads(msg.data).get("goal")
+        except (ValueError, AttributeError):
+            return
+        if goal is not None and self.goal is not None and np.allclose(goal, self.goal, atol=1e-6):
+            self.acked.set()
 
     def on_twist(self, msg) -> None:
         with self.lock:
@@ -107,6 +128,10 @@ class RosRobot:
         odom = Odom(float(robot.position[0]), float(robot.position[1]), float(robot.heading), float(body[0]),
                     float(body[1]), float(robot.w) if robot.kinematics == "unicycle" else 0.0)
         self.odom_pub.publish(odom_msg(odom, self.frame, self.base_frame, stamp))
+        if self.tf_pub is not None:
+            from solonav.ros.messages import tf_msg
+
+            self.tf_pub.publish(tf_msg(odom, self.frame, self.base_frame, stamp))
         people = observation.people
         names = [f"{self.episode}:{i}" for i in people.ids]
         self.people_pub.publish(people_msg(names, people.positions, people.velocities, self.frame, stamp))
@@ -121,11 +146,12 @@ class RosRobot:
 
         rospy = self.rospy
         stamp = rospy.Time.from_sec(self.offset + observation.time) if self.lockstep else rospy.Time.now()
-        if self.goal is None or not np.array_equal(self.goal, observation.robot.goal):
+        if self.publish_goal and (self.goal is None or not np.array_equal(self.goal, observation.robot.goal)):
             self.goal = observation.robot.goal.copy()
             self._tick(stamp)
+            self.acked.clear()
             self.goal_pub.publish(PoseStamped(header=header(self.frame, stamp), pose=pose(*self.goal)))
-            time.sleep(0.1)  # let the goal reach the planner before the first scan (a retry covers a miss)
+            self.acked.wait(self.retry * 4)  # the planner says it has the goal before the first scan goes out
         with self.lock:
             self.expected = stamp.to_sec()
             self.answer.clear()
@@ -168,6 +194,45 @@ class RosRobot:
         self.offset += observation_time + EPISODE_GAP
 
 
+MAP_GOAL = np.array([1.0e6, 1.0e6])  # map mode: the world's own goal is never reached; goals come through ROS
+
+
+def map_scene(args):
+    """A world on a map_server map (``--map``): its occupied cells as obstacles, ``--humans`` social-force people
+    walking between free points (as ``solonav navigate``), the robot at ``--start``."""
+    from solonav.planning.maps import load_map
+    from solonav.planning.navigate import free_points, map_obstacles
+    from solonav.sim.scenarios import GoalRegion, Scene
+
+    occupancy_map = load_map(args.map)
+    start = np.asarray(args.start, dtype=float)
+    humans = 6 if args.humans is None else args.humans
+    rng = np.random.default_rng(args.index)
+    spots = free_points(occupancy_map, max(humans, 1) * 4, 0.5, rng, avoid=start[None], spacing=0.8)
+    return Scene("map", args.index, start, MAP_GOAL, 0.0, spots[:humans], spots[humans:2 * humans], 0.3, 1.0,
+                 obstacles=map_obstacles(occupancy_map), bounds=occupancy_map.bounds,
+                 goal_region=GoalRegion("points", tuple(map(tuple, spots.tolist()))))
+
+
+def run_map(args, rospy, robot: RosRobot) -> int:
+    """Map mode: one long episode in the map until a collision, the time limit, or shutdown."""
+    import dataclasses
+
+    from solonav.sim.world import HumanConfig, World
+
+    config = dataclasses.replace(args.world_config, time_limit=args.time_limit or 3600.0,
+                                 humans=HumanConfig(policy="social_force", new_goal_on_arrival=True))
+    world = World(config)
+    observation = world.reset(map_scene(args))
+    robot.reset(world.episode_info())
+    while not world.done and not rospy.is_shutdown():
+        observation = world.step(robot.act(observation)).observation
+    traj = world.trajectory()
+    print(json.dumps({"map": str(args.map), "outcome": traj.events[-1].value if traj.events else "stopped",
+                      "time": float(world.time)}), flush=True)
+    return 0
+
+
 def run(args) -> int:
     """Run ``args.episodes`` cases from ``args.index`` through ROS and print their outcomes."""
     from solonav.eval.metrics import aggregate
@@ -182,8 +247,10 @@ def run(args) -> int:
     rospy.init_node("solonav_sim", disable_signals=False)
     outcome_pub = rospy.Publisher("~outcome", String, queue_size=10, latch=True)
     robot = RosRobot(rospy, frame=args.frame, base_frame=args.base_frame, lockstep=not args.realtime,
-                     speed=args.speed, command_timeout=args.command_timeout)
+                     speed=args.speed, command_timeout=args.command_timeout, publish_goal=not args.map)
     robot.wait_for_planner(args.startup_timeout, args.subscribers)
+    if args.map:
+        return run_map(args, rospy, robot)
     world = World(args.world_config)
     options = (("human_num", args.humans),) if args.humans is not None else ()
     results = []
