@@ -20,7 +20,7 @@ def _sim(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
     for name in ("speed", "command_timeout", "startup_timeout"):
-        if not getattr(args, name) > 0:
+        if getattr(args, name) is not None and not getattr(args, name) > 0:
             raise ConfigError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
     args.world_config = _world_config(args)
     return run(args)
@@ -47,6 +47,8 @@ def _map_server(args: argparse.Namespace) -> int:
 def _launch(args: argparse.Namespace) -> int:
     from solonav.ros.launch import launch
 
+    if ":=" in args.file:  # `solonav ros launch rviz:=true`: an argument, not a file
+        args.launch_args, args.file = [args.file, *args.launch_args], "solonav.launch"
     return launch(args.file, args.launch_args)
 
 
@@ -86,7 +88,9 @@ def register(sub) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="step every time_step / --speed wall seconds with the latest /cmd_vel (default: lock-step "
                         "with the planner's stamped commands, on sim time)")
-    p.add_argument("--speed", type=float, default=1.0, help="--realtime: simulated seconds per wall second")
+    p.add_argument("--speed", type=float, default=None,
+                   help="simulated seconds per wall second (--realtime: default 1; lock-step: default as fast as "
+                        "the planner answers)")
     p.add_argument("--frame", default="odom", help="global frame of /odom, /people and the goal")
     p.add_argument("--base-frame", default="base_link")
     p.add_argument("--command-timeout", type=float, default=20.0, help="lock-step: wall seconds to wait per step")

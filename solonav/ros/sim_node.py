@@ -6,7 +6,8 @@ step it publishes what the robot senses and waits for the command, so :func:`sol
 runs and measures it exactly as ``solonav eval`` runs any policy.
 
 Lock-step (the default): the world waits, for each step, for the planner's command stamped with that step's scan
-(``/solonav_planner/cmd_vel_stamped``, TwistStamped), so results do not depend on the machine's speed. With
+(``/solonav_planner/cmd_vel_stamped``, TwistStamped), so results do not depend on the machine's speed. ``--speed S``
+paces it to at most S simulated seconds per wall second (for watching in RViz). With
 ``--realtime`` the world steps every ``time_step / --speed`` wall seconds with the latest ``/cmd_vel`` (zero when
 none came for 0.5 s), as a real robot would. Each episode's outcome goes to ``~outcome`` (String, JSON, latched)
 and stdout as one JSON line; with several episodes a last line aggregates them as ``solonav eval --json`` does.
@@ -35,7 +36,7 @@ class RosRobot:
     name = "ros"
 
     def __init__(self, rospy, *, frame: str = "odom", base_frame: str = "base_link", lockstep: bool = True,
-                 command_topic: str = "/solonav_planner/cmd_vel_stamped", speed: float = 1.0,
+                 command_topic: str = "/solonav_planner/cmd_vel_stamped", speed: float | None = None,
                  retry: float = 0.5, command_timeout: float = 20.0, publish_goal: bool = True) -> None:
         from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
         from nav_msgs.msg import Odometry
@@ -157,8 +158,11 @@ class RosRobot:
             self.answer.clear()
         if self.lockstep:
             twist = self._await(observation, stamp)
+            if self.speed:
+                self._pace()
         else:
             self.publish(observation, stamp)
+            self._pace()
             twist = self._latest()
         return command_from_twist(*twist, observation.robot.heading, self.info.robot.kinematics)
 
@@ -181,11 +185,14 @@ class RosRobot:
                                   f"{self.command_timeout} s")
         raise ConfigError("ROS shut down during the episode")
 
-    def _latest(self) -> tuple[float, float, float]:
-        period = self.info.time_step / self.speed
+    def _pace(self) -> None:
+        """Sleep so that the world runs at most ``speed`` simulated seconds per wall second."""
+        period = self.info.time_step / (self.speed or 1.0)
         now = time.monotonic()
         self.next_step = max(self.next_step + period, now) if self.next_step else now + period
         time.sleep(max(0.0, self.next_step - now))
+
+    def _latest(self) -> tuple[float, float, float]:
         with self.lock:
             fresh = self.twist is not None and time.monotonic() - self.twist_time < 0.5
             return self.twist if fresh else (0.0, 0.0, 0.0)

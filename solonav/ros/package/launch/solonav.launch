@@ -8,11 +8,12 @@
   <arg name="humans" default="6"/>
   <arg name="goals" default="17.5,5 3.75,11.35 10.5,1"/>
   <arg name="rviz" default="false"/>
+  <arg name="speed" default="1.0"/>  <!-- simulated seconds per wall second -->
   <param name="/use_sim_time" value="true"/>
 
   <node pkg="solonav" type="solonav_ros" name="solonav_map_server" args="map-server $(arg map) --frame map"/>
   <node pkg="solonav" type="solonav_ros" name="solonav_sim" output="screen" required="true"
-        args="sim --map $(arg map) --start 2,7 --humans $(arg humans) --visible --frame map"/>
+        args="sim --map $(arg map) --start 2,7 --humans $(arg humans) --visible --frame map --speed $(arg speed)"/>
   <node pkg="solonav" type="solonav_ros" name="solonav_planner" args="planner" output="screen">
     <param name="global_frame" value="map"/>
     <param name="rate" value="4.0"/>            <!-- the simulator's 0.25 s step -->
