@@ -1,7 +1,8 @@
 """``solonav demos import-bag BAG``: a ROS 1 bag of a person driving a robot as a solonav demonstration.
 
 Reads ``/scan``, ``/odom``, ``/people`` and ``/cmd_vel`` (and the goal on ``/move_base_simple/goal`` if present)
-with ``rosbags`` (pure Python: no ROS install needed), resamples them every ``dt`` seconds of bag time and writes
+with ``rosbags`` (pure Python: no ROS install needed), resamples them every ``dt`` seconds (of the messages' header
+stamps; the recording time for messages without one, such as Twist) and writes
 one episode into a :class:`~solonav.demos.recording.DemoDataset`, which ``solonav train`` reads like any other:
 
 - frame k at ``t0 + k dt`` takes the newest scan, odometry and people at or before it (``t0``: the first moment
@@ -74,15 +75,27 @@ def read_bag(path: str | Path, topics: BagTopics | None = None) -> dict[str, lis
         with Reader(path) as reader:
             connections = [c for c in reader.connections if c.topic in wanted]
             for connection, stamp, raw in reader.messages(connections=connections):
-                out[connection.topic].append((stamp * 1e-9, store.deserialize_ros1(raw, connection.msgtype)))
+                msg = store.deserialize_ros1(raw, connection.msgtype)
+                out[connection.topic].append((_stamp(msg, stamp * 1e-9), msg))
     except Exception as exc:  # rosbags raises its own ReaderError / deserialisation errors
         if isinstance(exc, ConfigError):
             raise
         raise ConfigError(f"bag {str(path)!r} cannot be read: {type(exc).__name__}: {exc}") from None
+    for messages in out.values():
+        messages.sort(key=lambda item: item[0])
     for topic in (topics.scan, topics.odom):
         if not out[topic]:
             raise ConfigError(f"bag {str(path)!r} has no messages on {topic} (needed: a scan and odometry)")
     return out
+
+
+def _stamp(msg, bag_time: float) -> float:
+    """A message's header stamp (s), or the time the bag recorded it when it has none (Twist) or it is zero."""
+    header = getattr(msg, "header", None)
+    if header is None:
+        return bag_time
+    stamp = float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+    return stamp if stamp > 0 else bag_time
 
 
 def _latest(times: np.ndarray, at: np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ from solonav.sim.sensors import LidarScan, PeopleTracks
 from solonav.sim.world import EpisodeInfo, HumanStates, RobotState
 
 PEOPLE_RADIUS = 0.3  # m: the disc a tracked person is given (CrowdNav's human radius)
+GUARD_LOOKAHEAD = 0.2  # s: the wall guard stops a slide that would bring any near return closer within this
 
 
 class InputError(ValueError):
@@ -126,7 +127,8 @@ def scan_from_fields(ranges, angle_min: float, angle_increment: float, range_min
     clean = np.where(nan | out, np.nan, np.where(too_close, range_min, ranges))
     if not mount.is_identity:
         hit = np.isfinite(clean)
-        points = rotate(np.stack([clean * np.cos(angles), clean * np.sin(angles)], -1), mount.yaw)
+        with np.errstate(invalid="ignore"):  # NaN and inf beams are replaced below
+            points = rotate(np.stack([clean * np.cos(angles), clean * np.sin(angles)], -1), mount.yaw)
         points = points + np.array([mount.x, mount.y])
         beam = angles + mount.yaw
         angles = np.where(hit, np.arctan2(points[:, 1], points[:, 0]), beam)
@@ -194,6 +196,8 @@ def people_from_fields(names, positions, velocities, ids: PeopleIds, *, in_base_
     """people_msgs/People's people (names, positions (N, 2+), velocities (N, 2+)) as :class:`PeopleTracks` in the
     global frame; people with non-finite fields are left out, named in the returned notes."""
     names = [str(n) for n in names]
+    if not names:
+        return PeopleTracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))), []
     pos = np.asarray(positions, dtype=float).reshape(len(names), -1)[:, :2]
     vel = np.asarray(velocities, dtype=float).reshape(len(names), -1)[:, :2]
     ok = np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1)
@@ -243,13 +247,16 @@ def guard_twist(twist: tuple[float, float, float], points: np.ndarray, radius: f
                 kinematics: str) -> tuple[tuple[float, float, float], bool]:
     """The twist with no motion toward any return (base frame, (K, 2)) closer than ``radius + margin``.
 
-    Holonomic: the velocity components toward such returns are removed (or the robot stops when that is not
-    enough); unicycle: no forward speed while such a return lies ahead, turning stays allowed. Returns the
-    guarded twist and whether it was changed.
+    Holonomic: the velocity component toward the closest return is removed, so the robot may slide along a wall
+    but not close in on it; it stops where the slide would still bring a near return closer within
+    ``GUARD_LOOKAHEAD`` (a corner).
+    Unicycle: no forward speed while such a return lies ahead; turning stays allowed. Returns the guarded twist
+    and whether it was changed.
     """
     vx, vy, wz = twist
     points = np.asarray(points, dtype=float).reshape(-1, 2)
-    near = points[np.hypot(points[:, 0], points[:, 1]) < radius + margin]
+    distance = np.hypot(points[:, 0], points[:, 1])
+    near = points[distance < radius + margin]
     if not len(near) or (vx == 0.0 and vy == 0.0):
         return twist, False
     if kinematics == "unicycle":
@@ -261,9 +268,10 @@ def guard_twist(twist: tuple[float, float, float], points: np.ndarray, radius: f
     v = np.array([vx, vy])
     if not (units @ v > 1e-9).any():
         return twist, False
-    worst = units[int(np.argmax(units @ v))]
-    v = v - (worst @ v) * worst  # slide along the closest-facing obstacle
-    if (units @ v > 1e-9).any():  # a corner: any sliding still approaches something
+    nearest = points[int(np.argmin(distance))] / max(float(distance.min()), 1e-9)
+    v = v - max(float(nearest @ v), 0.0) * nearest  # slide along the wall the closest return lies on
+    ahead = near - v * GUARD_LOOKAHEAD  # the near returns as seen after a moment of the slide
+    if np.hypot(ahead[:, 0], ahead[:, 1]).min() < distance.min() - 1e-3:  # it still closes in: a corner
         v = np.zeros(2)
     return (float(v[0]), float(v[1]), wz), True
 

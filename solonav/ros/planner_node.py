@@ -135,7 +135,7 @@ class PlannerNode:
 
     def refuse(self, source: str, reason: str) -> None:
         """Log a refused message and hold the robot still (zero now, and from the watchdog until a good one)."""
-        self.warn(source, f"{source} {reason}; zero velocity until a usable one", error=True)
+        self.warn(f"{source}:{reason[:24]}", f"{source} {reason}; zero velocity until a usable one", error=True)
         with self.lock:
             self.core.refuse(source, reason)
             held = self.core.watchdog(self.now())
