@@ -34,7 +34,7 @@ from solonav.demos.demonstrators import make_demonstrator
 from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
 from solonav.demos.samples import episode_case, time_step
 from solonav.irl.svcr import SVCRConfig, sudden_by_frame
-from solonav.sim.scenarios import SPLIT_OFFSETS, case_seed, make_scene
+from solonav.sim.scenarios import SPLIT_OFFSETS, case_range, make_scene
 from solonav.sim.world import World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in
 from solonav.utils.workers import worker_pool
@@ -136,7 +136,7 @@ def collect(demonstrator: str, scenario: str, episodes: int, out: str | Path, *,
         humans = _check_int("humans", humans, 0)
     if not isinstance(visible, bool):
         raise ConfigError(f"visible must be true or false, got {visible!r}")
-    case_seed(split, start + episodes - 1)  # refuses a case range beyond the split, naming the case index
+    case_range(split, start, episodes)  # refuses a case range beyond the split, naming start and episodes
     options = (("human_num", humans),) if humans is not None else ()
     overrides = tuple(sorted((overrides or {}).items()))
     make_demonstrator(demonstrator, seed, **dict(overrides))  # refuses bad parameters before any work
