@@ -96,7 +96,7 @@ def register(sub) -> None:
     p.add_argument("--command-timeout", type=float, default=20.0, help="lock-step: wall seconds to wait per step")
     p.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds to wait for a planner")
     p.add_argument("--subscribers", type=int, default=1,
-                   help="start when this many nodes take /scan (e.g. 2: the planner and a bag recorder)")
+                   help="start when this many nodes take /scan, /odom and /people (2: the planner and a bag recorder)")
     p.set_defaults(func=_sim)
 
     p = group.add_parser("global-planner", help="Voronoi global planner: /map + /odom + goal(s) -> /plan")

@@ -65,11 +65,11 @@ class RosRobot:
         self.twist: tuple[float, float, float] | None = None
         self.twist_time = -np.inf
         self.acked = threading.Event()
-        if publish_goal:
-            from std_msgs.msg import String
+        self.any_goal = threading.Event()  # the planner has acknowledged some goal (map mode starts on it)
+        from std_msgs.msg import String
 
-            status_topic = command_topic.rsplit("/", 1)[0] + "/status"
-            self.status_sub = rospy.Subscriber(status_topic, String, self.on_status, queue_size=10)
+        status_topic = command_topic.rsplit("/", 1)[0] + "/status"
+        self.status_sub = rospy.Subscriber(status_topic, String, self.on_status, queue_size=10)
         if lockstep:
             self.sub = rospy.Subscriber(command_topic, TwistStamped, self.on_stamped, queue_size=5)
         else:
@@ -93,7 +93,10 @@ class RosRobot:
             goal = json.loads(msg.data).get("goal")
         except (ValueError, AttributeError):
             return
-        if goal is not None and self.goal is not None and np.allclose(goal, self.goal, atol=1e-6):
+        if goal is None:
+            return
+        self.any_goal.set()
+        if self.goal is not None and np.allclose(goal, self.goal, atol=1e-6):
             self.acked.set()
 
     def on_twist(self, msg) -> None:
@@ -102,15 +105,15 @@ class RosRobot:
             self.twist_time = time.monotonic()
 
     def wait_for_planner(self, timeout: float, subscribers: int = 1) -> None:
-        """Block until ``subscribers`` nodes (a planner, a recorder) take /scan and (lock-step) a planner publishes
-        stamped commands."""
+        """Block until ``subscribers`` nodes (a planner, a recorder) take /scan, /odom and /people and (lock-step)
+        a planner publishes stamped commands."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not self.rospy.is_shutdown():
-            if self.scan_pub.get_num_connections() >= subscribers and (not self.lockstep
-                                                                       or self.sub.get_num_connections()):
+            takers = min(p.get_num_connections() for p in (self.scan_pub, self.odom_pub, self.people_pub))
+            if takers >= subscribers and (not self.lockstep or self.sub.get_num_connections()):
                 return
             time.sleep(0.05)
-        raise ConfigError(f"fewer than {subscribers} subscribers to /scan"
+        raise ConfigError(f"fewer than {subscribers} subscribers to /scan, /odom and /people"
                           f"{' or no stamped commands' if self.lockstep else ''} within {timeout} s (start "
                           "`solonav ros planner`)")
 
@@ -152,7 +155,11 @@ class RosRobot:
             self._tick(stamp)
             self.acked.clear()
             self.goal_pub.publish(PoseStamped(header=header(self.frame, stamp), pose=pose(*self.goal)))
-            self.acked.wait(self.retry * 4)  # the planner says it has the goal before the first scan goes out
+            if self.lockstep and not self.acked.wait(self.command_timeout):  # the planner has it before any scan
+                raise ConfigError(f"the planner did not acknowledge the goal {self.goal.tolist()} within "
+                                  f"{self.command_timeout} s (see its ~status: a frame it refused?)")
+        elif not self.publish_goal and self.lockstep and not self.any_goal.is_set():
+            self._hold(observation, stamp)
         with self.lock:
             self.expected = stamp.to_sec()
             self.answer.clear()
@@ -165,6 +172,12 @@ class RosRobot:
             self._pace()
             twist = self._latest()
         return command_from_twist(*twist, observation.robot.heading, self.info.robot.kinematics)
+
+    def _hold(self, observation: Observation, stamp) -> None:
+        """Map mode, lock-step: the world waits, showing the robot where it stands, until the planner has a goal
+        (from the global planner or RViz), so how long a plan takes never changes the episode."""
+        while not self.any_goal.wait(self.retry) and not self.rospy.is_shutdown():
+            self.publish(observation, stamp)
 
     def _tick(self, stamp) -> None:
         """Publish sim time (lock-step only: with --realtime every node keeps its wall clock)."""
@@ -196,6 +209,19 @@ class RosRobot:
         with self.lock:
             fresh = self.twist is not None and time.monotonic() - self.twist_time < 0.5
             return self.twist if fresh else (0.0, 0.0, 0.0)
+
+    def show_end(self, observation: Observation) -> None:
+        """Publish the episode's end state, as a robot's sensors would show it (a bag records where it stopped).
+        Lock-step waits for the planner's answer to it too, so it cannot reach the planner after the next
+        episode's goal (and move its controller's state)."""
+        if not self.lockstep:
+            self.publish(observation, self.rospy.Time.now())
+            return
+        stamp = self.rospy.Time.from_sec(self.offset + observation.time)
+        with self.lock:
+            self.expected = stamp.to_sec()
+            self.answer.clear()
+        self._await(observation, stamp)
 
     def end_episode(self, observation_time: float) -> None:
         self.offset += observation_time + EPISODE_GAP
@@ -264,8 +290,7 @@ def run(args) -> int:
     for k in range(args.episodes):
         spec = EpisodeSpec(args.scenario, args.split, args.index + k, options)
         result = run_episode(world, robot, spec)
-        final = world.observe()  # the end state, as a robot's sensors would show it
-        robot.publish(final, rospy.Time.from_sec(robot.offset + final.time) if robot.lockstep else rospy.Time.now())
+        robot.show_end(world.observe())
         robot.end_episode(world.time)
         line = json.dumps({"scenario": spec.scenario, "split": spec.split, "index": spec.index,
                            **result.metrics.to_dict()})
