@@ -36,7 +36,7 @@ def _add_world_args(p: argparse.ArgumentParser) -> None:
 def _world(args: argparse.Namespace):
     """The WorldConfig of the main command line's options, with the robot visible unless --invisible, and a time
     limit from --time-limit, the config file, or long enough for the scenario's crossing."""
-    from solonav.cli.main import _world_config
+    from solonav.cli.common import world_config as _world_config
 
     ns = argparse.Namespace(**vars(args))
     ns.visible = not args.invisible

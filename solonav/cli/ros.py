@@ -7,14 +7,8 @@ import argparse
 from solonav.utils.validation import ConfigError
 
 
-def _point(text: str) -> tuple[float, float]:
-    from solonav.cli.main import _point as point
-
-    return point(text)
-
-
 def _sim(args: argparse.Namespace) -> int:
-    from solonav.cli.main import _world_config
+    from solonav.cli.common import world_config
     from solonav.ros.sim_node import run
 
     if args.episodes < 1:
@@ -22,7 +16,7 @@ def _sim(args: argparse.Namespace) -> int:
     for name in ("speed", "command_timeout", "startup_timeout"):
         if getattr(args, name) is not None and not getattr(args, name) > 0:
             raise ConfigError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
-    args.world_config = _world_config(args)
+    args.world_config = world_config(args)
     return run(args)
 
 
@@ -60,7 +54,7 @@ def _picture(args: argparse.Namespace) -> int:
 
 def register(sub) -> None:
     """Add the ``ros`` command group to the ``solonav`` parser."""
-    from solonav.cli.main import SPLITS
+    from solonav.cli.common import SPLITS, point
     from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
 
     _load_extra_scenarios()
@@ -84,7 +78,7 @@ def register(sub) -> None:
     p.add_argument("--map", default=None,
                    help="map_server YAML: roam its map with --humans social-force people from --start; goals come "
                         "through ROS (the global planner, RViz) and the episode runs until a collision or shutdown")
-    p.add_argument("--start", type=_point, default=(2.0, 7.0), help="--map: the robot's start X,Y (m)")
+    p.add_argument("--start", type=point, default=(2.0, 7.0), help="--map: the robot's start X,Y (m)")
     p.add_argument("--realtime", action="store_true",
                    help="step every time_step / --speed wall seconds with the latest /cmd_vel (default: lock-step "
                         "with the planner's stamped commands, on sim time)")
@@ -103,7 +97,7 @@ def register(sub) -> None:
     p.add_argument("--robot-radius", type=float, default=0.3, help="default of ~robot_radius (m)")
     p.add_argument("--goal-tolerance", type=float, default=0.5, help="default of ~goal_tolerance (m): next leg")
     p.add_argument("--frame", default="map", help="default of ~frame: the map's frame")
-    p.add_argument("--goals", type=_point, nargs="*", default=[],
+    p.add_argument("--goals", type=point, nargs="*", default=[],
                    help="X,Y ... goals to visit (in the order of least travel) once /map and /odom arrive")
     p.set_defaults(func=_global_planner)
 
