@@ -191,13 +191,18 @@ class PeopleIds:
         raise KeyError(person_id)
 
 
+def no_people() -> PeopleTracks:
+    """Nobody tracked."""
+    return PeopleTracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)))
+
+
 def people_from_fields(names, positions, velocities, ids: PeopleIds, *, in_base_frame: bool = False,
                        odom: Odom | None = None) -> tuple[PeopleTracks, list[str]]:
     """people_msgs/People's people (names, positions (N, 2+), velocities (N, 2+)) as :class:`PeopleTracks` in the
     global frame; people with non-finite fields are left out, named in the returned notes."""
     names = [str(n) for n in names]
     if not names:
-        return PeopleTracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))), []
+        return no_people(), []
     pos = np.asarray(positions, dtype=float).reshape(len(names), -1)[:, :2]
     vel = np.asarray(velocities, dtype=float).reshape(len(names), -1)[:, :2]
     ok = np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1)
@@ -352,14 +357,6 @@ def reward_grid(reward: np.ndarray, resolution: float, pose) -> GridMessage:
                        float(pose.yaw))
 
 
-def occupancy_from_map(occupied: np.ndarray, unknown: np.ndarray | None = None) -> np.ndarray:
-    """map_server's OccupancyGrid values (100 occupied, 0 free, -1 unknown) from boolean masks, bottom row first."""
-    data = np.where(occupied, 100, 0).astype(np.int8)
-    if unknown is not None:
-        data[unknown] = -1
-    return data
-
-
 @dataclass
 class Status:
     """The planner's state, published on ``~status`` as one JSON line."""
@@ -386,5 +383,5 @@ def stamp_seconds(stamp) -> float:
 
 __all__ = ["GridMessage", "InputError", "LaserMount", "Odom", "PeopleIds", "RobotBody", "ScanReport",
            "SensedObservation", "Status", "command_from_twist", "episode_info", "guard_twist", "limit_speed",
-           "observation", "occupancy_from_map", "odom_from_fields", "people_from_fields", "quaternion_from_yaw",
+           "no_people", "observation", "odom_from_fields", "people_from_fields", "quaternion_from_yaw",
            "reward_grid", "rotate", "scan_from_fields", "stamp_seconds", "twist_from_command", "yaw_from_quaternion"]

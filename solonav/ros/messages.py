@@ -35,9 +35,6 @@ def grid_msg(grid: GridMessage, frame: str, stamp) -> OccupancyGrid:
     return msg
 
 
-reward_map_msg = grid_msg
-
-
 def map_msg(occupancy_map, frame: str, stamp) -> OccupancyGrid:
     """A solonav OccupancyMap (row 0 at the bottom, as map_server publishes) as an OccupancyGrid."""
     height, width = occupancy_map.shape

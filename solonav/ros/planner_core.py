@@ -24,6 +24,7 @@ from solonav.ros.core import (
     episode_info,
     guard_twist,
     limit_speed,
+    no_people,
     observation,
     twist_from_command,
 )
@@ -120,6 +121,7 @@ class PlannerCore:
         self.odom = Stamped(odom, stamp, now)
 
     def set_people(self, people: PeopleTracks, stamp: float, now: float) -> None:
+        self.accept("/people")
         self.people = Stamped(people, stamp, now)
 
     def set_goal(self, goal, waypoints: np.ndarray | None = None) -> None:
@@ -190,29 +192,28 @@ class PlannerCore:
 
     def plan(self, now: float) -> Decision:
         """One planning cycle on the latest inputs (call when :meth:`ready`); always returns a safe command."""
+        self.last = self._decide(now)
+        return self.last
+
+    def _decide(self, now: float) -> Decision:
         held = self.watchdog(now)
         if held is not None:  # answered all the same, stamped with the scan (a lock-step sender waits for it)
             held.stamp = self.last_planned = self.scan.stamp if self.scan is not None else None
-            self.last = held
             return held
-        scan, odom = self.scan.value, self.odom.value
-        self.last_planned = self.scan.stamp
-        people = PeopleTracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)))
+        scan, odom, stamp = self.scan.value, self.odom.value, self.scan.stamp
+        self.last_planned = stamp
+        people = no_people()
         if self.people is not None and now - self.people.received <= self.params.stale_timeout:
             people = self.people.value  # people older than stale_timeout have moved on: none are used
-        obs = observation(self.scan.stamp, odom, self.goal, scan, people, self.params.body, self.steps)
+        obs = observation(stamp, odom, self.goal, scan, people, self.params.body, self.steps)
         self.steps += 1
         distance = float(np.hypot(*(self.goal - odom.position)))
         if distance < self.params.tolerance:
-            decision = Decision(ZERO, Status("goal_reached", f"{distance:.2f} m from the goal"), self.scan.stamp, obs)
-            self.last = decision
-            return decision
+            return Decision(ZERO, Status("goal_reached", f"{distance:.2f} m from the goal"), stamp, obs)
         try:
             command = self.policy.act(obs)
         except (ConfigError, ValueError, FloatingPointError, RuntimeError) as exc:
-            decision = Decision(ZERO, Status("error", f"the planner failed: {exc}"), self.scan.stamp, obs)
-            self.last = decision
-            return decision
+            return Decision(ZERO, Status("error", f"the planner failed: {exc}"), stamp, obs)
         twist = limit_speed(twist_from_command(command, odom.yaw), self.params.body.max_speed)
         if not all(math.isfinite(v) for v in twist):
             twist, status = ZERO, Status("error", f"the planner gave a non-finite command {twist}")
@@ -222,9 +223,7 @@ class PlannerCore:
             status = Status("blocked" if guarded else "moving",
                             "a return closer than radius + wall_margin" if guarded else "",
                             {"goal_distance": round(distance, 3)})
-        decision = Decision(twist, status, self.scan.stamp, obs, getattr(self.policy, "last", None))
-        self.last = decision
-        return decision
+        return Decision(twist, status, stamp, obs, getattr(self.policy, "last", None))
 
 
 __all__ = ["Decision", "PlannerCore", "PlannerParams", "Stamped"]

@@ -200,7 +200,6 @@ class PlannerNode:
             else:
                 reason = "; ".join(notes)
                 if not reason:
-                    self.core.accept("/people")
                     self.core.set_people(tracks, self.stamp_of(msg.header), self.now())
         if reason:
             self.refuse("/people", reason)
@@ -292,13 +291,13 @@ class PlannerNode:
             self.last_status = text
 
     def publish_visuals(self, decision: Decision) -> None:
-        from solonav.ros.messages import local_path_msg, reward_map_msg, social_circles_msg
+        from solonav.ros.messages import grid_msg, local_path_msg, social_circles_msg
 
         step, stamp = decision.plan, self.rospy.Time.from_sec(decision.stamp)
         grid = self.core.policy.grid
         if self.reward_pub.get_num_connections():
-            self.reward_pub.publish(reward_map_msg(reward_grid(step.reward, grid.resolution, step.inputs.pose),
-                                                   self.global_frame, stamp))
+            self.reward_pub.publish(grid_msg(reward_grid(step.reward, grid.resolution, step.inputs.pose),
+                                             self.global_frame, stamp))
         if self.path_pub.get_num_connections():
             cells = np.array(step.plan.path)
             points = grid.cell_to_world(cells, step.inputs.pose)

@@ -160,9 +160,6 @@ class RosRobot:
                                   f"{self.command_timeout} s (see its ~status: a frame it refused?)")
         elif not self.publish_goal and self.lockstep and not self.any_goal.is_set():
             self._hold(observation, stamp)
-        with self.lock:
-            self.expected = stamp.to_sec()
-            self.answer.clear()
         if self.lockstep:
             twist = self._await(observation, stamp)
             if self.speed:
@@ -187,6 +184,10 @@ class RosRobot:
             self.clock_pub.publish(Clock(clock=stamp))
 
     def _await(self, observation: Observation, stamp) -> tuple[float, float, float]:
+        """Publish the step and wait for the planner's command stamped with it, re-sending it every ``retry``."""
+        with self.lock:
+            self.expected = stamp.to_sec()
+            self.answer.clear()
         deadline = time.monotonic() + self.command_timeout
         while not self.rospy.is_shutdown():
             self.publish(observation, stamp)
@@ -217,11 +218,7 @@ class RosRobot:
         if not self.lockstep:
             self.publish(observation, self.rospy.Time.now())
             return
-        stamp = self.rospy.Time.from_sec(self.offset + observation.time)
-        with self.lock:
-            self.expected = stamp.to_sec()
-            self.answer.clear()
-        self._await(observation, stamp)
+        self._await(observation, self.rospy.Time.from_sec(self.offset + observation.time))
 
     def end_episode(self, observation_time: float) -> None:
         self.offset += observation_time + EPISODE_GAP
