@@ -40,7 +40,9 @@ def test_goals_are_ordered_and_planned_on_the_served_map(ros):
 
 
 @pytest.mark.slow
-def test_the_launch_file_runs_the_stack_through_all_three_office_goals(ros):
+def test_the_launch_file_runs_the_stack_through_all_three_office_goals(ros, tmp_path):
+    picture = ros.start("picture", "ros", "picture", "--out", str(tmp_path / "ros.png"), "--wait", "120")
+    time.sleep(3)  # listening before the stack starts, so every topic is seen while the robot moves
     launch = ros.start("launch", "ros", "launch", "speed:=100")  # lock-step, as fast as the planner answers
     deadline = time.monotonic() + 240
     state = {}
@@ -55,3 +57,6 @@ def test_the_launch_file_runs_the_stack_through_all_three_office_goals(ros):
     assert state.get("state") == "done", (state, log[-3000:])
     assert state["order"] == [1, 2, 0]  # as `solonav navigate` visits them
     assert "Traceback" not in log
+    picture.wait(60)
+    assert "(8 of 8 topics; missing: none)" in ros.log(picture), ros.log(picture)  # the RViz outputs too
+    assert (tmp_path / "ros.png").stat().st_size > 10_000
