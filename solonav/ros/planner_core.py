@@ -165,8 +165,8 @@ class PlannerCore:
         if self.last_planned is not None and self.scan.stamp <= self.last_planned:
             return False
         earliest = self.scan.stamp - self.params.sync_tolerance
-        if self.odom.stamp < earliest:
-            return False
+        if not earliest <= self.odom.stamp <= self.scan.stamp + self.params.stale_timeout:
+            return False  # odometry from before the scan, or so much newer that the scan is stale
         return not self.params.wait_for_people or (self.people is not None and self.people.stamp >= earliest)
 
     def repeat(self) -> Decision | None:
@@ -177,13 +177,14 @@ class PlannerCore:
             return None
         return last
 
-    def watchdog(self, now: float) -> Decision | None:
-        """The zero command when inputs are stale, the model failed or there is no goal; None when all is well."""
+    def watchdog(self, now: float, *, ages: bool = True) -> Decision | None:
+        """The zero command when inputs are stale (``ages``: by when they arrived), the model failed, an input was
+        refused or there is no goal; None when all is well."""
         if self.policy is None:
             return Decision(ZERO, Status("error", self.error))
         if self.problems:
             return Decision(ZERO, Status("bad_input", "; ".join(f"{k}: {v}" for k, v in sorted(self.problems.items()))))
-        reason = self.stale(now)
+        reason = self.stale(now) if ages else ""
         if reason:
             return Decision(ZERO, Status("stale", reason))
         if self.goal is None:
@@ -196,15 +197,18 @@ class PlannerCore:
         return self.last
 
     def _decide(self, now: float) -> Decision:
-        held = self.watchdog(now)
+        # A cycle runs on the arrival of its inputs, synchronised by their stamps (ready()); their arrival times are
+        # the watchdog's business. Judged here, a clock that jumps between two arrivals (sim time at a new episode,
+        # its /clock delivered late) would make fresh inputs look stale.
+        held = self.watchdog(now, ages=False)
         if held is not None:  # answered all the same, stamped with the scan (a lock-step sender waits for it)
             held.stamp = self.last_planned = self.scan.stamp if self.scan is not None else None
             return held
         scan, odom, stamp = self.scan.value, self.odom.value, self.scan.stamp
         self.last_planned = stamp
         people = no_people()
-        if self.people is not None and now - self.people.received <= self.params.stale_timeout:
-            people = self.people.value  # people older than stale_timeout have moved on: none are used
+        if self.people is not None and abs(stamp - self.people.stamp) <= self.params.stale_timeout:
+            people = self.people.value  # people stamped stale_timeout from the scan have moved on: none are used
         obs = observation(stamp, odom, self.goal, scan, people, self.params.body, self.steps)
         self.steps += 1
         distance = float(np.hypot(*(self.goal - odom.position)))

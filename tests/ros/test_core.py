@@ -192,3 +192,41 @@ def test_a_missing_model_is_an_error_state():
     core = PlannerCore(None, error="~model 'x.pt' does not load: boom")
     decision = core.watchdog(0.0)
     assert decision.status.state == "error" and "x.pt" in decision.status.detail and decision.twist == (0, 0, 0)
+
+
+class RecordingPolicy(StepPolicy):
+    """The stand-in policy, keeping the observations it was given."""
+
+    def __init__(self):
+        super().__init__()
+        self.seen = []
+
+    def act(self, observation):
+        self.seen.append(observation)
+        return super().act(observation)
+
+
+def test_a_cycle_is_judged_by_stamps_not_by_a_clock_that_jumped():
+    policy = RecordingPolicy()
+    core = PlannerCore(policy, PlannerParams(RobotBody(), stale_timeout=0.5))
+    core.set_goal((5.0, 0.0))
+    people = PeopleIds()
+    tracks, _ = people_from_fields(["a"], [(2.0, 1.0)], [(0.0, 0.0)], people)
+    # A simulator's new episode: everything stamped 30.0 arrived while this node's clock still read 28.75, and
+    # the clock (30.0) came after them. The inputs are fresh; only the arrival times look old.
+    core.set_people(tracks, 30.0, 28.75)
+    core.set_odom(Odom(0.0, 0.0, 0.0), 30.0, 28.75)
+    core.set_scan(_free_scan(), 30.0, 28.75)
+    assert core.ready()
+    decision = core.plan(30.0)
+    assert decision.status.state == "moving" and len(policy.seen[-1].people) == 1
+    assert core.watchdog(30.0).status.state == "stale"  # the watchdog, between cycles, does judge arrival times
+    # People stamped more than stale_timeout away from the scan are not used; odometry far newer than the scan
+    # means the scan is stale: no cycle.
+    core.set_odom(Odom(0.0, 0.0, 0.0), 31.0, 31.0)
+    core.set_scan(_free_scan(), 31.0, 31.0)
+    core.plan(31.0)
+    assert len(policy.seen[-1].people) == 0
+    core.set_scan(_free_scan(), 32.0, 32.0)
+    core.set_odom(Odom(0.0, 0.0, 0.0), 33.0, 33.0)
+    assert not core.ready()
