@@ -17,6 +17,10 @@ import numpy as np
 
 from solonav.utils.validation import ConfigError, check_positive
 
+DISCOMFORT_DIST = 0.2
+"""CrowdNav's discomfort distance (m): a step closer than this to a person, gap between bodies, is a "Danger" step
+(the discomfort frequency) and costs the value-network baselines reward. The one place this number lives."""
+
 A_COEF = 1.577
 RHO_OFFSET = 0.8824
 EXPONENT = 0.215
