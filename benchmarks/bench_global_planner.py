@@ -24,8 +24,9 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from solonav.planning.global_planner import VoronoiPlanner, clear_cache, grid_graph  # noqa: E402
+from solonav.planning.global_planner import VoronoiPlanner, clear_cache  # noqa: E402
 from solonav.planning.goal_order import held_karp, heuristic_order  # noqa: E402
+from solonav.planning.graph import grid_graph  # noqa: E402
 from solonav.planning.maps import example_map_path, load_map  # noqa: E402
 
 RADIUS = 0.3

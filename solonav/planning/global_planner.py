@@ -23,7 +23,6 @@ is reached; goals in other regions raise :class:`PlanningError`.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -31,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from solonav.planning.graph import grid_graph
 from solonav.planning.maps import DEFAULT_OCCUPIED_THRESHOLD, OccupancyMap
 from solonav.sim.geometry import point_segment_distance
 from solonav.utils.validation import ConfigError, check_finite, check_positive
@@ -40,23 +40,6 @@ _DIJKSTRA_CACHE = 64
 _CONNECT_K = (32, 256)  # nearest roadmap nodes tried for a connection, then more
 _REFINE_PASSES = 2  # smoothing: passes that move and drop corners
 _REFINE_CANDIDATES = 16  # smoothing: candidate positions of a corner per batch
-
-
-def grid_graph(free: np.ndarray, resolution: float):
-    """The 8-connected graph of the ``free`` cells (sparse CSR, edge weights in metres), cells numbered row-major."""
-    from scipy.sparse import coo_matrix
-
-    h, w = free.shape
-    idx = np.arange(h * w).reshape(h, w)
-    rows, cols, vals = [], [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        c0, c1 = max(0, -dc), w - max(0, dc)
-        both = free[:h - dr, c0:c1] & free[dr:, c0 + dc:c1 + dc]
-        rows.append(idx[:h - dr, c0:c1][both])
-        cols.append(idx[dr:, c0 + dc:c1 + dc][both])
-        vals.append(np.full(int(both.sum()), math.hypot(dr, dc) * resolution))
-    return coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(h * w, h * w)).tocsr()
 
 
 class PlanningError(RuntimeError):
