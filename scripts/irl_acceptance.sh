@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The T-DIRL vs DIRL comparison on the settings chosen on validation (docs/irl.md, "Chosen on validation"):
+# The T-DIRL vs DIRL comparison on the settings chosen on validation (docs/studies/irl_margin.md):
 # 480 training demonstrations (60 circle-crossing cases x 8 demonstrators), both rewards on 9 x 9 cells of the
 # paper's 3 m map with lr 1e-4, ranked on the pipeline's own test cases and on 1600 demonstrations of 200 CrowdNav
 # test cases that no model trained on, then both planners. About 3 minutes on 2 cores.

@@ -1,4 +1,4 @@
-"""How wide can T-DIRL's ranking margin over DIRL be on our demonstrations?  (docs/irl.md, "The margin")
+"""How wide can T-DIRL's ranking margin over DIRL be on our demonstrations?  (docs/studies/irl_margin.md)
 
     .venv/bin/python scripts/irl_margin_study.py --data out/irl60/demos [--held-out DEMOS] [--parts 1,8]
         [--episodes 100] [--json out/margin.json]
@@ -44,13 +44,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from solonav.demos.recording import DemoDataset
 from solonav.demos.samples import load_samples
 from solonav.eval.ranking import compare_reward_models
 from solonav.features import FeatureStack, LocalGrid
 from solonav.irl.medirl import SampleBatch, discounted_returns, distinct_pairs, pair_accuracy
 from solonav.irl.svcr import SVCRConfig
 from solonav.irl.train import TrainConfig, train
+from solonav.sim.recording import DemoDataset
 from solonav.utils.io import atomic_write_text
 
 GOOD = ("careful", "timid", "sf_polite")

@@ -7,7 +7,7 @@
 # the SoLo planner on that many CrowdNav test cases of the scenario (never trained on), robot visible, for Table
 # III's other column, the SVCR of the planner's own runs.
 # Environment: TRAIN_ARGS, extra `solonav train` options for both models (e.g. "--rows 9 --resolution 0.3333333
-# --lr 0.0001", the setting chosen on validation in docs/irl.md); HELD_OUT, a dataset recorded on cases never
+# --lr 0.0001", the setting chosen on validation in docs/studies/irl_margin.md); HELD_OUT, a dataset recorded on cases never
 # trained on (scripts/collect_test_demos.sh), also ranked whole by both models.
 set -euo pipefail
 cd "$(dirname "$0")/.."

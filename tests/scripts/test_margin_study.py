@@ -1,4 +1,4 @@
-"""scripts/irl_margin_study.py, the source of docs/irl.md's margin figures, on a tiny dataset (part 8)."""
+"""scripts/irl_margin_study.py, the source of docs/studies/irl_margin.md's figures, on a tiny dataset (part 8)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from solonav.demos.recording import DemoDataset
-from tests.demos.test_samples_recording import straight_record
+from solonav.sim.recording import DemoDataset
+from tests.sim.test_recording import straight_record
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "irl_margin_study.py"
 
