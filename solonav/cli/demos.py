@@ -123,7 +123,6 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_teleop(args: argparse.Namespace) -> int:
-    from solonav.demos.recording import DemoDataset, assign_split
     from solonav.demos.teleop import (
         KeyboardConfig,
         KeyboardPolicy,
@@ -133,6 +132,7 @@ def cmd_teleop(args: argparse.Namespace) -> int:
         run_key_script,
         run_window,
     )
+    from solonav.sim.recording import DemoDataset, assign_split
     from solonav.sim.scenarios import make_scene
     from solonav.utils.validation import check_positive
 

@@ -115,9 +115,9 @@ def _hidden(text: str) -> tuple[int, ...]:
 def cmd_train(args: argparse.Namespace) -> int:
     import torch
 
-    from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
     from solonav.irl.train import TrainConfig, data_digest, train
+    from solonav.sim.recording import DemoDataset
     from solonav.utils.io import nan_to_null
 
     torch.set_num_threads(1)

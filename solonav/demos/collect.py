@@ -2,8 +2,8 @@
 
 :func:`collect` runs case ``start + i`` (``i < episodes``) of the scenario's CrowdNav ``split`` (the seeds: val
 0+i, test 1000+i, train 2000+i) with a fresh world and demonstrator per episode, records it with
-:func:`~solonav.demos.recording.record_episode` and adds it to the dataset folder under the *dataset* split that
-:func:`~solonav.demos.recording.assign_split` gives the case (a hash of the case seed and ``split_seed``, so every
+:func:`~solonav.sim.recording.record_episode` and adds it to the dataset folder under the *dataset* split that
+:func:`~solonav.sim.recording.assign_split` gives the case (a hash of the case seed and ``split_seed``, so every
 demonstrator's episode of one case lands in the same train/val/test split and no scene leaks across splits).
 
 The robot is visible to the people by default: an invisible robot is never avoided, so the people's motion does
@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from solonav.demos.demonstrators import make_demonstrator
-from solonav.demos.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
 from solonav.demos.samples import episode_case, time_step
 from solonav.irl.svcr import SVCRConfig, sudden_by_frame
+from solonav.sim.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_range, make_scene
 from solonav.sim.world import World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solonav.demos.recording import EpisodeRecord, replay_without_robot
 from solonav.features import FeatureInput, FeatureStack, GridPose, LocalGrid
 from solonav.features.grid import grid_segments
 from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_by_frame, svcr
+from solonav.sim.recording import EpisodeRecord, replay_without_robot
 from solonav.utils.validation import ConfigError, check_in
 
 
@@ -100,7 +100,7 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
 
     ``label="robot_caused"`` puts in the ``svcr`` field the sudden changes the robot caused per metre instead:
     the segment's count minus the count in the same grid region and frames when the case is replayed without
-    the robot (:func:`~solonav.demos.recording.replay_without_robot`); it can be negative (the robot's presence
+    the robot (:func:`~solonav.sim.recording.replay_without_robot`); it can be negative (the robot's presence
     spared a change), and ``sudden`` keeps the recorded count.
     """
     check_in("frame", frame, ("goal", "heading"))

@@ -12,8 +12,8 @@ The core is :class:`KeyboardPolicy`, a robot policy whose command is set by :met
 
 A :class:`TeleopSession` steps a :class:`~solonav.sim.world.World` with the policy's commands, one step per
 :meth:`~TeleopSession.step`; when the episode has ended (success, collision or timeout) :meth:`~TeleopSession.record`
-returns it as an :class:`~solonav.demos.recording.EpisodeRecord` by replaying the commands through
-:func:`~solonav.demos.recording.record_episode` (the world is deterministic, so the replay is the episode; it is
+returns it as an :class:`~solonav.sim.recording.EpisodeRecord` by replaying the commands through
+:func:`~solonav.sim.recording.record_episode` (the world is deterministic, so the replay is the episode; it is
 checked to be), so teleoperated episodes are recorded by exactly the same code as scripted ones.
 
 :class:`TeleopWindow` is the thin matplotlib driver: a figure drawn with :class:`~solonav.eval.plots.FrameDrawer`
@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from solonav.demos.recording import EpisodeRecord, record_episode
+from solonav.sim.recording import EpisodeRecord, record_episode
 from solonav.sim.robot import ActionVW, ActionXY, Command
 from solonav.sim.scenarios import Scene
 from solonav.sim.world import EpisodeInfo, Event, Observation, World, WorldConfig

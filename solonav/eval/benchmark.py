@@ -410,8 +410,8 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     crossing, robot visible (Table II). Returns {"methods": rows, "margin": difference}.
     """
     from solonav.demos.collect import collect
-    from solonav.demos.recording import DemoDataset
     from solonav.eval.ranking import SPLITS, compare_ranked, dataset_svcr, load_for_ranking, ranking_metrics
+    from solonav.sim.recording import DemoDataset
 
     demos = out / "demos"
     if len(DemoDataset.open(demos, create=True).entries) < len(DEMONSTRATORS) * config.demo_cases:

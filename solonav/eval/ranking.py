@@ -41,11 +41,11 @@ def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[
     """Load a reward model (refused if its grid or features differ from this code's) and the samples of a
     dataset's ``splits`` cut on its grid, ranked by ``label`` (:func:`~solonav.demos.samples.load_samples`: the
     SVCR, the sudden changes the robot caused per metre, or the operator's quality over all the ``splits``)."""
-    from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import LABEL_CHOICES, load_samples, operator_labels
     from solonav.features import FeatureStack, LocalGrid
     from solonav.features.stack import FeatureSpec
     from solonav.irl.train import load_reward_model
+    from solonav.sim.recording import DemoDataset
 
     check_in("label", label, LABEL_CHOICES)
     for split in splits:
@@ -322,8 +322,8 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
 def dataset_svcr(data: str | Path, splits: Sequence[str] = SPLITS) -> dict:
     """The demonstrations' SVCR measured like a planner's (:func:`solonav.eval.metrics.episode_sudden_changes`):
     all sudden changes over all path length, with the episode count and the per-episode mean."""
-    from solonav.demos.recording import DemoDataset
     from solonav.eval.metrics import episode_sudden_changes
+    from solonav.sim.recording import DemoDataset
 
     dataset = DemoDataset.open(data)
     counts, lengths = [], []

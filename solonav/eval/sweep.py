@@ -114,10 +114,10 @@ def run_trial(params: dict, data: str, out: str, base: Mapping | None = None,
     (and, with ``closed_loop``, how the planner does with it)."""
     import torch
 
-    from solonav.demos.recording import DemoDataset
     from solonav.demos.samples import load_samples
     from solonav.features import FeatureStack, LocalGrid
     from solonav.irl.train import TrainConfig, data_digest, train
+    from solonav.sim.recording import DemoDataset
 
     torch.set_num_threads(1)
     settings = {"rows": 3, "resolution": 1.0, **(base or {}), **params}

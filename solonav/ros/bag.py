@@ -3,7 +3,7 @@
 Reads ``/scan``, ``/odom``, ``/people`` and ``/cmd_vel`` (and the goal on ``/move_base_simple/goal`` if present)
 with ``rosbags`` (pure Python: no ROS install needed), resamples them every ``dt`` seconds (of the messages' header
 stamps; the recording time for messages without one, such as Twist) and writes
-one episode into a :class:`~solonav.demos.recording.DemoDataset`, which ``solonav train`` reads like any other:
+one episode into a :class:`~solonav.sim.recording.DemoDataset`, which ``solonav train`` reads like any other:
 
 - frame k at ``t0 + k dt`` takes the newest scan, odometry and people at or before it (``t0``: the first moment
   both a scan and odometry have arrived); the command of step k is the newest ``/cmd_vel`` (zero when none came
@@ -105,9 +105,9 @@ def _latest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
 
 def bag_episode(path: str | Path, *, dt: float = 0.25, kinematics: str = "holonomic", radius: float = 0.3,
                 mount: LaserMount | None = None, topics: BagTopics | None = None, demonstrator: str = "teleop"):
-    """The bag as one :class:`~solonav.demos.recording.EpisodeRecord` (see the module docstring)."""
+    """The bag as one :class:`~solonav.sim.recording.EpisodeRecord` (see the module docstring)."""
     from solonav import __version__
-    from solonav.demos.recording import EpisodeRecord
+    from solonav.sim.recording import EpisodeRecord
 
     dt = check_positive("--dt", dt)
     mount, topics = mount or LaserMount(), topics or BagTopics()
@@ -220,7 +220,7 @@ def reproject(ranges: np.ndarray, angles: np.ndarray, beams: np.ndarray) -> np.n
 
 def import_bag(path: str | Path, out: str | Path, *, split: str = "train", **options) -> tuple[str, object]:
     """Import ``path`` into the dataset folder ``out`` (created if needed); returns the episode id and record."""
-    from solonav.demos.recording import DemoDataset
+    from solonav.sim.recording import DemoDataset
 
     record = bag_episode(path, **options)
     record.meta["dataset_split"] = split

@@ -12,15 +12,15 @@ import pytest
 
 from solonav.cli.main import main as solonav_main
 from solonav.demos.collect import collect, dataset_info, episode_stats, robot_caused_changes, summarize
-from solonav.demos.recording import DemoDataset, assign_split, replay_without_robot
 from solonav.demos.samples import operator_labels, segment_episode
 from solonav.features import FeatureStack, LocalGrid
 from solonav.features.grid import grid_segments
 from solonav.irl.svcr import SVCRConfig, sudden_changes
 from solonav.planning.local_planner import DEFAULT_MODELS
+from solonav.sim.recording import DemoDataset, assign_split, replay_without_robot
 from solonav.sim.scenarios import case_seed
 from solonav.utils.validation import ConfigError
-from tests.demos.test_samples_recording import straight_record
+from tests.sim.test_recording import straight_record
 
 
 def _files(root) -> dict[str, bytes]:

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from solonav.demos.collect import dataset_info, episode_id, settings_tag
-from solonav.demos.recording import MANIFEST, DemoDataset, load_episode
-from tests.demos.test_samples_recording import straight_record
+from solonav.sim.recording import MANIFEST, DemoDataset, load_episode
+from tests.sim.test_recording import straight_record
 
 
 def _collect(out: Path, demonstrator: str, start: int, episodes: int, *extra: str) -> subprocess.Popen:
@@ -111,8 +111,8 @@ def test_a_collect_killed_mid_run_loses_nothing_of_its_neighbour(tmp_path):
 # write, or just after.
 _SUICIDAL_WRITER = textwrap.dedent("""
     import os, signal, sys
-    from solonav.demos.recording import DemoDataset
-    from tests.demos.test_samples_recording import straight_record
+    from solonav.sim.recording import DemoDataset
+    from tests.sim.test_recording import straight_record
 
     calls = [0]
     def deadly(real):

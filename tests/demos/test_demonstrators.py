@@ -16,7 +16,7 @@ from solonav.demos.demonstrators import (
     describe_demonstrators,
     make_demonstrator,
 )
-from solonav.demos.recording import record_episode
+from solonav.sim.recording import record_episode
 from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
 from solonav.sim.scenarios import Scene, make_scene
 from solonav.sim.sensors import TrackerConfig

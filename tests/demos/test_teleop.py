@@ -9,7 +9,6 @@ import pytest
 from matplotlib.backend_bases import KeyEvent
 
 from solonav.cli.main import main as solonav_main
-from solonav.demos.recording import DemoDataset
 from solonav.demos.teleop import (
     KeyboardConfig,
     KeyboardPolicy,
@@ -18,6 +17,7 @@ from solonav.demos.teleop import (
     parse_key_script,
     run_key_script,
 )
+from solonav.sim.recording import DemoDataset
 from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
 from solonav.sim.scenarios import make_scene
 from solonav.sim.world import EpisodeInfo, WorldConfig

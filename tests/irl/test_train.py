@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 import torch
 
-from solonav.demos.recording import DemoDataset
 from solonav.features import FeatureStack, LocalGrid
 from solonav.irl import train as train_module
 from solonav.irl.train import TrainConfig, load_reward_model, save_reward_model, train
+from solonav.sim.recording import DemoDataset
 from solonav.utils.validation import ConfigError
-from tests.demos.test_samples_recording import straight_record
 from tests.irl.test_medirl import toy_samples
+from tests.sim.test_recording import straight_record
 
 SPEC = FeatureStack(LocalGrid(3, 3, 1.0)).spec
 

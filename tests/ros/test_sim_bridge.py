@@ -57,7 +57,7 @@ def test_sim_and_planner_through_ros_match_solonav_eval_on_50_visible_cases(ros,
 
 
 def test_a_bag_recorded_from_the_sim_imports_as_a_dataset_that_trains(ros, planner, tmp_path):
-    from solonav.demos.recording import DemoDataset
+    from solonav.sim.recording import DemoDataset
 
     data = tmp_path / "demos"
     recorded = {}

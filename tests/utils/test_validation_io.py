@@ -62,7 +62,7 @@ def test_a_world_config_survives_its_json_record():
     import json
     import math
 
-    from solonav.demos.recording import _jsonable
+    from solonav.sim.recording import _jsonable
     from solonav.sim.world import WorldConfig
     from solonav.utils.validation import config_from_dict
 
