@@ -1,4 +1,10 @@
-"""Robot policies by name, for the command line and the benchmark runner.
+"""Robot policies by name, for the command line, the benchmark and the ROS simulator bridge.
+
+A policy is anything with ``reset(info)`` and ``act(observation) -> command`` (:class:`solonav.sim.policy.RobotPolicy`).
+Each one is registered once in :data:`POLICIES` (lazily, as ``"module:attribute"``, so listing them imports no torch)
+with the options it takes: a map from the option's name on the command line (``--safety-space`` is
+``safety_space``) to the keyword its constructor takes, and the options it cannot do without. The command line reads
+these declarations; nothing else knows which policy takes what.
 
 A factory is a picklable ``functools.partial``, so worker processes build their own policy.
 """
@@ -6,31 +12,61 @@ A factory is a picklable ``functools.partial``, so worker processes build their 
 from __future__ import annotations
 
 import functools
-import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from typing import Any
 
 from solonav.sim.policy import RobotPolicy
-from solonav.utils.validation import check_in
+from solonav.utils.registry import Registry
+from solonav.utils.validation import ConfigError
 
-POLICIES: dict[str, str] = {
-    "orca": "solonav.baselines.orca:ORCARobot",
-    "straight": "solonav.baselines.straight:StraightToGoal",
-    "social-force": "solonav.baselines.social_force_robot:SocialForceRobot",
-    "solo": "solonav.planning.local_planner:solo_policy",
-    "solo-dirl": "solonav.planning.local_planner:solo_dirl_policy",
-    "crowdnav-rl": "solonav.baselines.crowdnav_rl:value_network_policy",  # CADRL / LSTM-RL / SARL; needs --model
-    "sarl": "solonav.baselines.crowdnav_rl:sarl_policy",  # the shipped weights
-    "lstm-rl": "solonav.baselines.crowdnav_rl:lstm_rl_policy",
-    "cadrl": "solonav.baselines.crowdnav_rl:cadrl_policy",
-}
+POLICIES: Registry[Callable[..., RobotPolicy]] = Registry("policy")
+
+_VALUE_OPTIONS = {"model": "weights", "lookahead": "lookahead"}
+POLICIES.register("orca", "solonav.baselines.orca:ORCARobot", options={"safety_space": "safety_space"},
+                  description="ORCA through RVO2, as CrowdNav's ORCA robot")
+POLICIES.register("straight", "solonav.baselines.straight:StraightToGoal", description="straight at the goal")
+POLICIES.register("social-force", "solonav.baselines.social_force_robot:SocialForceRobot",
+                  description="a social-force robot among the people")
+POLICIES.register("solo", "solonav.planning.local_planner:solo_policy", options={"model": "model"},
+                  description="SoLo T-DIRL: the shipped T-MEDIRL reward model, or --model")
+POLICIES.register("solo-dirl", "solonav.planning.local_planner:solo_dirl_policy", options={"model": "model"},
+                  description="SoLo DIRL: the shipped MEDIRL reward model, or --model")
+POLICIES.register("crowdnav-rl", "solonav.baselines.crowdnav_rl:value_network_policy",
+                  options={"model": "weights"}, required=("model",),
+                  description="a CADRL / LSTM-RL / SARL value network from --model")
+POLICIES.register("sarl", "solonav.baselines.crowdnav_rl:sarl_policy", options=_VALUE_OPTIONS,
+                  description="SARL, the shipped weights")
+POLICIES.register("lstm-rl", "solonav.baselines.crowdnav_rl:lstm_rl_policy", options=_VALUE_OPTIONS,
+                  description="LSTM-RL, the shipped weights")
+POLICIES.register("cadrl", "solonav.baselines.crowdnav_rl:cadrl_policy", options=_VALUE_OPTIONS,
+                  description="CADRL, the shipped weights")
 
 
-def policy_class(name: str) -> type:
-    check_in("policy", name, POLICIES)
-    module, attr = POLICIES[name].split(":")
-    return getattr(importlib.import_module(module), attr)
+def policy_class(name: str) -> Callable[..., RobotPolicy]:
+    """The class or factory registered as ``name``."""
+    return POLICIES.get(name)
+
+
+def policy_options(name: str, given: Mapping[str, Any]) -> dict[str, Any]:
+    """The constructor keywords of policy ``name`` from the options ``given`` by their command-line names (None:
+    not given). An option the policy does not declare, or a required one missing, is refused by name."""
+    declared: dict[str, str] = POLICIES.info(name).get("options", {})
+    options = {}
+    for option, value in given.items():
+        if value is None:
+            continue
+        if option not in declared:
+            takers = [p for p in POLICIES.names() if option in POLICIES.info(p).get("options", {})]
+            raise ConfigError(f"--{option.replace('_', '-')} applies to the {', '.join(takers)} policies only, "
+                              f"not {name!r}")
+        options[declared[option]] = value
+    for option in POLICIES.info(name).get("required", ()):
+        if given.get(option) is None:
+            raise ConfigError(f"--{option.replace('_', '-')} is required for {name} "
+                              f"({POLICIES.info(name).get('description', name)})")
+    return options
 
 
 def policy_factory(name: str, **options) -> Callable[[], RobotPolicy]:
-    """A picklable zero-argument constructor of the policy ``name`` with ``options``."""
+    """A picklable zero-argument constructor of the policy ``name`` with constructor ``options``."""
     return functools.partial(policy_class(name), **options)

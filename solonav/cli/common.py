@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import sys
 from pathlib import Path
 
 from solonav.utils.validation import ConfigError
@@ -58,3 +60,40 @@ def point(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected X,Y (metres), got {text!r}") from None
     return x, y
+
+
+def _check_workers(args: argparse.Namespace) -> None:
+    """Every command's --workers (where it has one) is None for all cores or >= 1."""
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null once its reader has gone, so that the flush at exit raises nothing more."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no file descriptor (captured output): no pipe to flush to
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
+def run_command(parser: argparse.ArgumentParser, argv: list[str]) -> int:
+    """Parse ``argv`` and run its command; bad input (ConfigError, ScenarioError among them) is one line on stderr
+    and exit code 2, and so is a reader that closed the output early (``solonav demos info DIR | head``)."""
+    args = parser.parse_args(argv)
+    try:
+        _check_workers(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a reader that has gone shows here, not as a traceback in the flush at exit
+        return code
+    except ConfigError as exc:
+        print(f"solonav {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        _silence_stdout()
+        print(f"solonav {args.command}: error: standard output was closed before the command finished "
+              "(broken pipe)", file=sys.stderr)
+        return 2

@@ -4,40 +4,28 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from solonav.cli.common import SPLITS
+from solonav.cli.common import SPLITS, run_command
 from solonav.cli.common import point as _point
 from solonav.cli.common import world_config as _world_config  # the name the commands and tests use
 from solonav.utils.validation import ConfigError
 
-VALUE_POLICIES = ("crowdnav-rl", "sarl", "lstm-rl", "cadrl")
-
 
 def _policy_options(args: argparse.Namespace) -> dict:
-    options = {}
-    if getattr(args, "lookahead", None) is not None:
-        if args.policy not in VALUE_POLICIES:
-            raise ConfigError(f"--lookahead applies to the value-network policies only, not {args.policy!r}")
-        options["lookahead"] = args.lookahead
-    if args.safety_space is not None:
-        if args.policy != "orca":
-            raise ConfigError(f"--safety-space applies to the orca policy only, not {args.policy!r}")
-        options["safety_space"] = args.safety_space
-    if getattr(args, "model", None) is not None:
-        if not (args.policy.startswith("solo") or args.policy in VALUE_POLICIES):
-            raise ConfigError(f"--model applies to the solo and value-network policies only, not {args.policy!r}")
-        if not Path(args.model).is_file():
-            raise ConfigError(f"--model: no such file {args.model!r}")
-        options["weights" if args.policy in VALUE_POLICIES else "model"] = args.model
-    elif getattr(args, "policy", None) == "crowdnav-rl":
-        raise ConfigError("--model is required for crowdnav-rl (a CADRL / LSTM-RL / SARL value network)")
-    return options
+    """The --policy's constructor options from the command line, as the policy declares them (solonav.policies)."""
+    from solonav.policies import policy_options
+
+    model = getattr(args, "model", None)
+    if model is not None and not Path(model).is_file():
+        raise ConfigError(f"--model: no such file {model!r}")
+    given = {"lookahead": getattr(args, "lookahead", None), "safety_space": getattr(args, "safety_space", None),
+             "model": model}
+    return policy_options(args.policy, given)
 
 
 MAX_EPISODES = 100_000  # every episode's result stays in memory until the summary
@@ -340,44 +328,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _check_workers(args: argparse.Namespace) -> None:
-    """Every command's --workers (where it has one) is None for all cores or >= 1."""
-    workers = getattr(args, "workers", None)
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {workers}")
-
-
-def _silence_stdout() -> None:
-    """Point stdout at /dev/null once its reader has gone, so that the flush at exit raises nothing more."""
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # no file descriptor (captured output): no pipe to flush to
-        return
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, fd)
-    os.close(devnull)
-
-
 def main(argv: list[str] | None = None) -> int:
-    """Run one command; bad input (ConfigError, ScenarioError among them) is one line on stderr and exit code 2, and
-    so is a reader that closed the output early (``solonav demos info DIR | head``)."""
+    """Run one ``solonav`` command (:func:`solonav.cli.common.run_command` says how errors end)."""
     from solonav.cli.ros import strip_remappings
 
-    parser = build_parser()
-    args = parser.parse_args(strip_remappings(sys.argv[1:] if argv is None else argv))
-    try:
-        _check_workers(args)
-        code = args.func(args)
-        sys.stdout.flush()  # a reader that has gone shows here, not as a traceback in the flush at exit
-        return code
-    except ConfigError as exc:
-        print(f"solonav {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        _silence_stdout()
-        print(f"solonav {args.command}: error: standard output was closed before the command finished "
-              "(broken pipe)", file=sys.stderr)
-        return 2
+    return run_command(build_parser(), strip_remappings(sys.argv[1:] if argv is None else argv))
 
 
 if __name__ == "__main__":

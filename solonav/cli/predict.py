@@ -309,10 +309,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m solonav.cli.predict predict ...`` (as the shipped models' records say): the ``solonav`` command."""
-    from solonav.cli.main import main as solonav_main
+    """``python -m solonav.cli.predict predict ...`` (as the shipped predictors' records say): the ``solonav
+    predict`` commands, run as the ``solonav`` command runs them."""
+    from solonav.cli.common import run_command
 
-    return solonav_main(argv)
+    parser = argparse.ArgumentParser(prog="solonav")
+    register(parser.add_subparsers(dest="command", required=True))
+    return run_command(parser, sys.argv[1:] if argv is None else argv)
 
 
 if __name__ == "__main__":
