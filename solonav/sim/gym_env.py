@@ -17,9 +17,9 @@ Action: a Box of two floats, ``(vx, vy)`` in ``[-v_pref, v_pref]`` for a holonom
 the speed at ``v_pref``), ``(v, w)`` for a unicycle (``w`` bounded by ``max_angular_speed``, or by a half turn
 per step where the robot has no limit). A NaN or infinite action raises :class:`ConfigError`.
 
-Reward, CrowdNav's (:class:`RewardConfig`): +1 on success, -0.25 on collision, ``(gap - discomfort_dist) *
-0.5 * dt`` on a discomfort step, 0 otherwise (timeout included). ``terminated`` on success or collision,
-``truncated`` on timeout (CrowdNav's clock rule, ``time_limit - 1``).
+Reward, CrowdNav's (:class:`~solonav.sim.crowdnav_reward.RewardConfig`): +1 on success, -0.25 on collision,
+``(gap - discomfort_dist) * 0.5 * dt`` on a discomfort step, 0 otherwise (timeout included).
+``terminated`` on success or collision, ``truncated`` on timeout (CrowdNav's clock rule, ``time_limit - 1``).
 
 Cases: ``reset(seed=s)`` runs case ``s`` of the split (CrowdNav's seeding: the scene of test case ``i`` has
 seed 1000 + i; ``s`` is taken modulo the split's size); ``options={"index": i, "split": "val"}`` picks a case
@@ -35,13 +35,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from solonav.sim.crowdnav_reward import RewardConfig
 from solonav.sim.robot import ActionVW, ActionXY
 from solonav.sim.scenarios import SCENARIOS, SPLIT_SIZES, Scene, _load_extra_scenarios, make_scene
 from solonav.sim.world import Event, Observation, StepResult, World, WorldConfig, scenario_world_config
@@ -50,34 +50,6 @@ from solonav.utils.validation import ConfigError, check_in
 OBSERVATION_MODES = ("state", "lidar")
 ROBOT_FIELDS = ("px", "py", "vx", "vy", "heading", "gx", "gy", "radius", "v_pref")
 HUMAN_FIELDS = ("px", "py", "vx", "vy", "radius")
-
-
-@dataclass(frozen=True)
-class RewardConfig:
-    """CrowdNav's reward constants (env.config ``[reward]``)."""
-
-    success: float = 1.0
-    collision: float = -0.25
-    discomfort_factor: float = 0.5
-    timeout: float = 0.0
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise ConfigError(f"reward.{f.name} must be a finite number, got {value!r}")
-
-    def reward(self, event: Event, min_gap: float, discomfort_dist: float, time_step: float) -> float:
-        """The reward of a step that ended in ``event`` with closest robot-human gap ``min_gap``."""
-        if event is Event.SUCCESS:
-            return float(self.success)
-        if event is Event.COLLISION:
-            return float(self.collision)
-        if event is Event.TIMEOUT:
-            return float(self.timeout)
-        if event is Event.DISCOMFORT:
-            return float((min_gap - discomfort_dist) * self.discomfort_factor * time_step)
-        return 0.0
 
 
 class CrowdNavEnv(gymnasium.Env):
@@ -286,5 +258,5 @@ def register_envs() -> None:
 
 register_envs()
 
-__all__ = ["ENV_IDS", "HUMAN_FIELDS", "OBSERVATION_MODES", "ROBOT_FIELDS", "CrowdNavEnv", "RewardConfig",
+__all__ = ["ENV_IDS", "HUMAN_FIELDS", "OBSERVATION_MODES", "ROBOT_FIELDS", "CrowdNavEnv",
            "register_envs"]

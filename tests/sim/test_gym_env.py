@@ -8,7 +8,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import solonav.sim.gym_env as gym_env
-from solonav.sim.gym_env import CrowdNavEnv, RewardConfig, register_envs
+from solonav.sim.crowdnav_reward import RewardConfig
+from solonav.sim.gym_env import CrowdNavEnv, register_envs
 from solonav.sim.scenarios import CrowdNavLayout, make_scene
 from solonav.sim.world import Event, WorldConfig
 from solonav.utils.validation import ConfigError
