@@ -24,7 +24,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from solonav.planning.global_planner import VoronoiPlanner, clear_cache  # noqa: E402
+from solonav.planning.global_planner import VoronoiPlanner  # noqa: E402
 from solonav.planning.goal_order import held_karp, heuristic_order  # noqa: E402
 from solonav.planning.graph import grid_graph  # noqa: E402
 from solonav.planning.maps import example_map_path, load_map  # noqa: E402
@@ -60,8 +60,7 @@ def main() -> None:
     m = load_map(example_map_path("office"))
     builds = []
     for _ in range(3):
-        clear_cache()
-        t = time.perf_counter()
+        t = time.perf_counter()  # a planner without a RoadmapCache builds its own
         planner = VoronoiPlanner(m, RADIUS)
         builds.append(time.perf_counter() - t)
     rm = planner.roadmap

@@ -2,8 +2,9 @@
 ROS-style occupancy maps, and goal ordering: the paper's three layers."""
 
 from solonav.planning.controller import PID, Controller, ControllerConfig, PIDGains
+from solonav.planning.free_space import PlanningError
 from solonav.planning.global_planner import Path as GlobalPath
-from solonav.planning.global_planner import PlanningError, VoronoiPlanner
+from solonav.planning.global_planner import VoronoiPlanner
 from solonav.planning.goal_order import order_goals
 from solonav.planning.local_planner import LocalPlannerConfig, PlanStep, SoloPlanner, TrackPredictor
 from solonav.planning.maps import MapError, OccupancyMap, load_map, rasterize_obstacles, save_map

@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from solonav.planning.global_planner import PlanningError, VoronoiPlanner
+from solonav.planning.free_space import PlanningError
+from solonav.planning.global_planner import VoronoiPlanner
 from solonav.planning.maps import OccupancyMap, example_map_path, load_map, rasterize_obstacles
+from solonav.planning.roadmap import RoadmapCache
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
 from solonav.utils.validation import ConfigError
 
@@ -164,11 +166,21 @@ def test_bad_arguments_are_named():
 
 def test_roadmap_is_cached_and_trivial_plans():
     m, _ = corridor_map()
-    a, b = VoronoiPlanner(m, 0.3), VoronoiPlanner(m, 0.3, waypoint_spacing=0.2)
-    assert a._space is b._space  # built once per map and radius
+    cache = RoadmapCache(size=2)
+    a, b = VoronoiPlanner(m, 0.3, cache=cache), VoronoiPlanner(m, 0.3, waypoint_spacing=0.2, cache=cache)
+    assert a._space is b._space and a._roadmap is b._roadmap  # built once per map and radius
     copy = OccupancyMap(m.grid.copy(), m.resolution, m.origin)
-    assert VoronoiPlanner(copy, 0.3)._space is a._space  # equal maps share it
-    assert VoronoiPlanner(m, 0.25)._space is not a._space
+    assert VoronoiPlanner(copy, 0.3, cache=cache)._space is a._space  # equal maps share it
+    assert VoronoiPlanner(m, 0.25, cache=cache)._space is not a._space
+    assert VoronoiPlanner(m, 0.3)._space is not a._space  # no cache: the planner builds its own
+    VoronoiPlanner(m, 0.2, cache=cache)  # the least recently used (0.3) drops out
+    assert len(cache) == 2 and VoronoiPlanner(m, 0.3, cache=cache)._space is not a._space
+    cache.clear()
+    assert len(cache) == 0
+    with pytest.raises(ConfigError, match="RoadmapCache size must be a positive integer, got 0"):
+        RoadmapCache(0)
+    with pytest.raises(ConfigError, match="cache must be a RoadmapCache or None, got dict"):
+        VoronoiPlanner(m, 0.3, cache={})
     rm = a.roadmap
     assert rm.n_components == 1 and len(rm.edges) == len(rm.lengths) and rm.total_length > 10
     assert rm.segments().shape == (len(rm.edges), 2, 2)
@@ -186,7 +198,7 @@ def test_grid_fallback_when_the_roadmap_cannot_be_reached(monkeypatch):
     planner = VoronoiPlanner(m, 0.3)
     start, goal = (1.0, 0.7), (9.0, 3.3)
     via_roadmap = planner.plan(start, goal)
-    monkeypatch.setattr(planner, "_candidates", lambda local: np.zeros(0, dtype=np.int64))
+    monkeypatch.setattr(planner._roadmap, "candidates", lambda space, local, step: np.zeros(0, dtype=np.int64))
     path = planner.plan(start, goal)
     assert path.source == "grid" and via_roadmap.source == "roadmap"
     check_path(planner, path, start, goal, obstacles)
