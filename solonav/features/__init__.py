@@ -1,7 +1,12 @@
-"""The local grid and its feature layers (section III-C): goal distance, obstacles, predictions, social distance."""
+"""The local grid and its feature layers (section III-C): goal distance, obstacles, predictions, social distance.
+
+Layers are plug-ins registered by name in ``LAYERS``; a model's ``FeatureSpec`` rebuilds its own stack with
+``FeatureStack.from_spec`` (docs/features.md). Importing this package loads no crowd simulator (world, ORCA).
+"""
 
 from solonav.features.grid import GridPose, LocalGrid
 from solonav.features.layers import (
+    LAYERS,
     FeatureInput,
     FeatureLayer,
     GoalDistanceLayer,
@@ -12,16 +17,27 @@ from solonav.features.layers import (
     SocialLayerConfig,
     bresenham_cells,
 )
-from solonav.features.stack import FEATURE_VERSION, FeatureSpec, FeatureStack, default_layers, inputs_from_observation
+from solonav.features.stack import (
+    DEFAULT_LAYERS,
+    FEATURE_VERSION,
+    FeatureSpec,
+    FeatureStack,
+    LayerSpec,
+    default_layers,
+    inputs_from_observation,
+)
 
 __all__ = [
+    "DEFAULT_LAYERS",
     "FEATURE_VERSION",
+    "LAYERS",
     "FeatureInput",
     "FeatureLayer",
     "FeatureSpec",
     "FeatureStack",
     "GoalDistanceLayer",
     "GridPose",
+    "LayerSpec",
     "LocalGrid",
     "ObstacleLayer",
     "PredictionLayer",

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property
 
 import numpy as np
 
@@ -85,8 +85,17 @@ class LocalGrid:
         return math.hypot(forward, side)
 
     def cell_centers_local(self) -> np.ndarray:
-        """Centres of all cells in the grid frame, (H, W, 2) (a cached, read-only array)."""
-        return _cell_centers(self.rows, self.cols, float(self.resolution))
+        """Centres of all cells in the grid frame, (H, W, 2): a read-only array this grid computes once."""
+        return self._cell_centers
+
+    @cached_property
+    def _cell_centers(self) -> np.ndarray:
+        # Kept on the instance (cached_property writes its __dict__, which frozen allows): no module-level cache.
+        i, j = np.meshgrid(np.arange(self.rows), np.arange(self.cols), indexing="ij")
+        res = float(self.resolution)
+        out = np.stack([(self.rows - 1 - i) * res, (self.cols // 2 - j) * res], axis=-1)
+        out.setflags(write=False)
+        return out
 
     def cell_centers_world(self, pose: GridPose) -> np.ndarray:
         return pose.to_world(self.cell_centers_local())
@@ -156,10 +165,3 @@ def grid_segments(grid: LocalGrid, robot_pos: np.ndarray, goal: np.ndarray, head
         t0 = max(t_exit, t0 + 1)
     return segments
 
-
-@lru_cache(maxsize=64)
-def _cell_centers(rows: int, cols: int, resolution: float) -> np.ndarray:
-    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
-    out = np.stack([(rows - 1 - i) * resolution, (cols // 2 - j) * resolution], axis=-1)
-    out.setflags(write=False)
-    return out

@@ -3,18 +3,24 @@
 Each layer maps a :class:`FeatureInput` (what the robot senses, in world coordinates) to a float32 array
 [C, H, W] on the :class:`~solonav.features.grid.LocalGrid`. Every layer returns finite values in a documented
 range for any input (empty scans, no people, people on the robot, NaN or infinite ranges, far goals).
+
+Layers are plug-ins found by name in :data:`LAYERS` (one class plus one registration, at the end of this module):
+a layer's ``config()`` is what a model's feature spec records and ``from_config`` rebuilds it from (docs/features.md).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from solonav.features.grid import GridPose, LocalGrid
 from solonav.sim.sensors import valid_returns
 from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
+from solonav.utils.registry import Registry
 from solonav.utils.validation import ConfigError, check_finite, check_positive
 
 
@@ -86,7 +92,12 @@ def _points(name: str, value) -> np.ndarray:
 
 
 class FeatureLayer:
-    """A layer: ``name``, ``channels`` and ``compute(grid, inputs) -> float32 [len(channels), H, W]``."""
+    """A layer: ``name``, ``channels`` and ``compute(grid, inputs) -> float32 [len(channels), H, W]``.
+
+    ``config()`` returns the layer's parameters as JSON values (what a model records); ``from_config(params)``
+    builds the layer back from them. The default ``from_config`` passes the parameters to the constructor as
+    keywords, so a layer whose ``__init__`` takes its ``config()`` keys (with defaults) needs nothing more.
+    """
 
     name: str = ""
     channels: tuple[str, ...] = ()
@@ -94,8 +105,27 @@ class FeatureLayer:
     def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
-    def config(self) -> dict:
+    def config(self) -> dict[str, Any]:
+        """The layer's parameters, JSON values by name (none for a layer without parameters)."""
         return {}
+
+    @classmethod
+    def from_config(cls, params: Mapping[str, Any] | None = None) -> FeatureLayer:
+        """The layer with these recorded parameters; a missing one takes its default, an unknown one is refused."""
+        return cls(**cls.checked_params(params))
+
+    @classmethod
+    def checked_params(cls, params: Mapping[str, Any] | None) -> dict[str, Any]:
+        """``params`` over the defaults' ``config()``, refusing keys the layer does not have (naming them)."""
+        params = {} if params is None else params
+        if not isinstance(params, Mapping):
+            raise ConfigError(f"layer {cls.name!r}: parameters must be a mapping of name to value, got {params!r}")
+        defaults = cls().config()
+        unknown = sorted(set(params) - set(defaults))
+        if unknown:
+            raise ConfigError(f"layer {cls.name!r}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
+                              f"known: {', '.join(sorted(defaults)) or '(none)'}")
+        return {**defaults, **params}
 
 
 class GoalDistanceLayer(FeatureLayer):
@@ -185,7 +215,7 @@ class PredictionLayerConfig:
     clip: float = 3.0
 
     def __post_init__(self) -> None:
-        if not 0 < self.gamma <= 1:
+        if not 0 < check_finite("prediction.gamma", self.gamma) <= 1:
             raise ConfigError(f"prediction.gamma must be in (0, 1], got {self.gamma!r}")
         check_positive("prediction.clip", self.clip)
 
@@ -206,8 +236,13 @@ class PredictionLayer(FeatureLayer):
         self.horizon = check_positive("prediction.horizon", horizon)
         self.dt = check_positive("prediction.dt", dt)
 
-    def config(self) -> dict:
+    def config(self) -> dict[str, Any]:
         return {"gamma": self.settings.gamma, "clip": self.settings.clip, "horizon": self.horizon, "dt": self.dt}
+
+    @classmethod
+    def from_config(cls, params: Mapping[str, Any] | None = None) -> PredictionLayer:
+        p = cls.checked_params(params)
+        return cls(PredictionLayerConfig(p["gamma"], p["clip"]), p["horizon"], p["dt"])
 
     def future(self, inputs: FeatureInput) -> np.ndarray:
         if inputs.predictions is not None:
@@ -249,6 +284,8 @@ class SocialLayerConfig:
     def __post_init__(self) -> None:
         check_positive("social_layer.alpha", self.alpha)
         check_positive("social_layer.beta", self.beta)
+        if not isinstance(self.count_robot, bool | np.bool_):
+            raise ConfigError(f"social_layer.count_robot must be true or false, got {self.count_robot!r}")
 
 
 class SocialDistanceLayer(FeatureLayer):
@@ -264,10 +301,16 @@ class SocialDistanceLayer(FeatureLayer):
     def __init__(self, config: SocialLayerConfig | None = None) -> None:
         self.settings = config or SocialLayerConfig()
 
-    def config(self) -> dict:
+    def config(self) -> dict[str, Any]:
         s = self.settings
         return {"alpha": s.alpha, "beta": s.beta, "count_robot": s.count_robot, "density_radius":
                 s.social.density_radius, "d_min": s.social.d_min, "d_max": s.social.d_max}
+
+    @classmethod
+    def from_config(cls, params: Mapping[str, Any] | None = None) -> SocialDistanceLayer:
+        p = cls.checked_params(params)
+        social = SocialDistanceConfig(p["density_radius"], p["d_min"], p["d_max"])
+        return cls(SocialLayerConfig(p["alpha"], p["beta"], p["count_robot"], social))
 
     def social_distances(self, inputs: FeatureInput) -> np.ndarray:
         s = self.settings
@@ -288,3 +331,12 @@ class SocialDistanceLayer(FeatureLayer):
             ratio = (np.sqrt(((centers - inputs.people[None]) ** 2).sum(-1)) / d_s[None]).min(axis=1)
             out = np.where(ratio <= 1.0, s.alpha * (np.minimum(ratio, 1.0) ** s.beta - 1.0), 0.0)
         return out.reshape(1, *grid.shape).astype(np.float32)
+
+
+LAYERS: Registry[type[FeatureLayer]] = Registry("feature layer")
+"""Feature layers by name: the name a model's spec records and ``FeatureStack.from_spec`` looks up. A layer is
+registered under its class's ``name``; a new one is one class plus one ``LAYERS.register(MyLayer.name, MyLayer)``."""
+LAYERS.register(GoalDistanceLayer.name, GoalDistanceLayer, description="distance to the local path, [0, 1]")
+LAYERS.register(ObstacleLayer.name, ObstacleLayer, description="LiDAR free / unknown / occupied, one-hot")
+LAYERS.register(PredictionLayer.name, PredictionLayer, description="people's predicted paths, [-clip, 0]")
+LAYERS.register(SocialDistanceLayer.name, SocialDistanceLayer, description="resilient social distance, [-alpha, 0]")

@@ -2,65 +2,122 @@
 
 Default order (FEATURE_VERSION 1), 6 channels:
 0 goal_distance, 1 free, 2 unknown, 3 occupied, 4 predicted_path, 5 social_distance.
+
+A model's :class:`FeatureSpec` records each layer's registered name, channels and parameters;
+``FeatureStack.from_spec(spec)`` rebuilds that very stack (grid and layers, found by name in ``LAYERS``), as Nav2
+lists its costmap layers by name. A spec that records no parameters for a layer (no ``layer_config`` entry) means
+that layer's defaults.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from solonav.features.grid import GridPose, LocalGrid
-from solonav.features.layers import (
-    FeatureInput,
-    FeatureLayer,
-    GoalDistanceLayer,
-    ObstacleLayer,
-    PredictionLayer,
-    SocialDistanceLayer,
-)
+from solonav.features.layers import LAYERS, FeatureInput, FeatureLayer
 from solonav.utils.validation import ConfigError
 
 FEATURE_VERSION = 1
+DEFAULT_LAYERS = ("goal_distance", "obstacles", "predicted_trajectories", "social_distance")
+"""The layers ``FeatureStack(grid)`` builds for new training, in FEATURE_VERSION 1's order."""
+
+
+def _canonical(name: str, params: Mapping[str, Any]) -> str:
+    if not isinstance(params, Mapping):
+        raise ConfigError(f"layer {name!r}: parameters must be a mapping of name to value, got {params!r}")
+    try:
+        return json.dumps(dict(params), sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"layer {name!r}: parameters must be finite JSON values, got {params!r} ({exc})") from None
+
+
+@dataclass(frozen=True)
+class LayerSpec:
+    """One layer of a spec: its registered name, its channels, and its parameters as canonical JSON (None: the
+    model recorded none, which means the layer's defaults)."""
+
+    name: str
+    channels: tuple[str, ...]
+    params_json: str | None = None
+
+    @staticmethod
+    def of(layer: FeatureLayer) -> LayerSpec:
+        return LayerSpec(layer.name, tuple(layer.channels), _canonical(layer.name, layer.config()))
+
+    @property
+    def params(self) -> dict[str, Any] | None:
+        return None if self.params_json is None else json.loads(self.params_json)
+
+    def effective_params(self) -> dict[str, Any]:
+        """The recorded parameters, or the registered layer's defaults where none were recorded."""
+        if self.params_json is not None:
+            return json.loads(self.params_json)
+        return LAYERS[self.name].from_config(None).config() if self.name in LAYERS else {}
+
+    def build(self) -> FeatureLayer:
+        """The layer by its registered name, with the recorded parameters."""
+        return LAYERS[self.name].from_config(self.params)
 
 
 @dataclass(frozen=True)
 class FeatureSpec:
-    """What a model was trained on: the feature version, the layers and channels in order, the grid."""
+    """What a model was trained on: the feature version, the layers (names, channels, parameters) in order, the
+    grid."""
 
     version: int
-    layers: tuple[tuple[str, tuple[str, ...]], ...]
+    layers: tuple[LayerSpec, ...]
     rows: int
     cols: int
     resolution: float
-    layer_config: tuple[tuple[str, str], ...] = ()
 
     @property
     def channels(self) -> tuple[str, ...]:
-        return tuple(c for _, chans in self.layers for c in chans)
+        return tuple(c for layer in self.layers for c in layer.channels)
+
+    @property
+    def grid(self) -> LocalGrid:
+        return LocalGrid(self.rows, self.cols, self.resolution)
 
     def to_dict(self) -> dict:
-        return {"version": self.version, "layers": [[n, list(c)] for n, c in self.layers], "rows": self.rows,
-                "cols": self.cols, "resolution": self.resolution,
-                "layer_config": {k: json.loads(v) for k, v in self.layer_config}}
+        return {"version": self.version, "layers": [[la.name, list(la.channels)] for la in self.layers],
+                "rows": self.rows, "cols": self.cols, "resolution": self.resolution,
+                "layer_config": {la.name: la.params for la in self.layers if la.params_json is not None}}
 
     @staticmethod
     def from_dict(data: dict) -> FeatureSpec:
+        """Read a model file's ``feature_spec``; a layer missing from ``layer_config`` takes its defaults."""
         try:
-            layer_config = tuple((k, json.dumps(v, sort_keys=True)) for k, v in data.get("layer_config", {}).items())
-            return FeatureSpec(int(data["version"]), tuple((n, tuple(c)) for n, c in data["layers"]),
-                               int(data["rows"]), int(data["cols"]), float(data["resolution"]), layer_config)
+            config = data.get("layer_config", {})
+            names = [name for name, _ in data["layers"]]
+            if not isinstance(config, Mapping) or set(config) - set(names):
+                raise ValueError(f"layer_config must map the spec's layers {names} to their parameters")
+            layers = tuple(LayerSpec(str(name), tuple(str(c) for c in chans),
+                                     _canonical(name, config[name]) if name in config else None)
+                           for name, chans in data["layers"])
+            return FeatureSpec(int(data["version"]), layers, int(data["rows"]), int(data["cols"]),
+                               float(data["resolution"]))
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f"malformed feature spec {data!r}: {exc}") from None
 
     def check_compatible(self, other: FeatureSpec, what: str = "model") -> None:
-        """Refuse a model whose feature layout or grid differs from the configuration's, saying how."""
+        """Refuse a model whose feature layout, layer parameters or grid differ from the configuration's, naming
+        each difference with both values (the model's first)."""
         problems = []
         if self.version != other.version:
             problems.append(f"feature version {other.version} vs {self.version}")
         if self.channels != other.channels:
             problems.append(f"channels {list(other.channels)} vs {list(self.channels)}")
+        names, other_names = [la.name for la in self.layers], [la.name for la in other.layers]
+        if names != other_names:
+            problems.append(f"layers {other_names} vs {names}")
+        else:
+            problems += [p for mine, theirs in zip(self.layers, other.layers, strict=True)
+                         for p in _param_differences(theirs, mine)]
         if (self.rows, self.cols) != (other.rows, other.cols):
             problems.append(f"grid {other.rows}x{other.cols} vs {self.rows}x{self.cols}")
         if abs(self.resolution - other.resolution) > 1e-9:
@@ -70,8 +127,19 @@ class FeatureSpec:
                               + f" ({what} vs configuration)")
 
 
+def _param_differences(theirs: LayerSpec, mine: LayerSpec) -> list[str]:
+    a, b = theirs.effective_params(), mine.effective_params()
+    missing = "(none)"
+    return [f"layer {mine.name!r} parameter {key!r} {a.get(key, missing)!r} vs {b.get(key, missing)!r}"
+            for key in sorted(set(a) | set(b)) if key not in a or key not in b or a[key] != b[key]]
+
+
 class FeatureStack:
-    """Computes all layers on one grid and stacks them into float32 [C, H, W]."""
+    """Computes all layers on one grid and stacks them into float32 [C, H, W].
+
+    ``FeatureStack(grid)`` builds the default layers (new training); ``FeatureStack.from_spec(spec)`` rebuilds a
+    model's own stack from its recorded spec (planning, ranking, further training on a model's features).
+    """
 
     def __init__(self, grid: LocalGrid, layers: list[FeatureLayer] | None = None) -> None:
         self.grid = grid
@@ -80,15 +148,22 @@ class FeatureStack:
         if len(set(names)) != len(names):
             raise ConfigError(f"feature layers must have distinct names, got {names}")
 
+    @classmethod
+    def from_spec(cls, spec: FeatureSpec) -> FeatureStack:
+        """The stack ``spec`` records: its grid, and each layer by registered name with its recorded parameters."""
+        stack = cls(spec.grid, [layer.build() for layer in spec.layers])
+        # A layer registered under another name than its own, or whose channels differ, is refused here.
+        stack.spec.check_compatible(spec, what="feature spec")
+        return stack
+
     @property
     def spec(self) -> FeatureSpec:
-        return FeatureSpec(FEATURE_VERSION, tuple((layer.name, tuple(layer.channels)) for layer in self.layers),
-                           self.grid.rows, self.grid.cols, float(self.grid.resolution),
-                           tuple((layer.name, json.dumps(layer.config(), sort_keys=True)) for layer in self.layers))
+        return FeatureSpec(FEATURE_VERSION, tuple(LayerSpec.of(layer) for layer in self.layers),
+                           self.grid.rows, self.grid.cols, float(self.grid.resolution))
 
     @property
     def channels(self) -> tuple[str, ...]:
-        return self.spec.channels
+        return tuple(c for layer in self.layers for c in layer.channels)
 
     def compute(self, inputs: FeatureInput) -> np.ndarray:
         out = np.concatenate([layer.compute(self.grid, inputs) for layer in self.layers], axis=0)
@@ -98,7 +173,8 @@ class FeatureStack:
 
 
 def default_layers() -> list[FeatureLayer]:
-    return [GoalDistanceLayer(), ObstacleLayer(), PredictionLayer(), SocialDistanceLayer()]
+    """The FEATURE_VERSION 1 layers with their default parameters, built by name from ``LAYERS``."""
+    return [LAYERS[name]() for name in DEFAULT_LAYERS]
 
 
 def inputs_from_observation(observation, waypoints: np.ndarray | None = None, *, yaw: float | None = None,

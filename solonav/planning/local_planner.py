@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solonav.features import FeatureInput, FeatureStack, LocalGrid, SocialDistanceLayer, inputs_from_observation
+from solonav.features import FeatureInput, FeatureStack, SocialDistanceLayer, inputs_from_observation
 from solonav.features.stack import FeatureSpec
 from solonav.irl.reward_net import NumpyRewardFunction, RewardNet
 from solonav.irl.train import load_reward_model
@@ -101,9 +101,11 @@ class SoloPlanner:
                  name: str = "solo", predictor=None) -> None:
         self.name = name
         self.config = config or LocalPlannerConfig()
-        self.grid = LocalGrid(spec.rows, spec.cols, spec.resolution)
-        self.stack = FeatureStack(self.grid)
-        self.stack.spec.check_compatible(spec, what=f"{name} model")
+        if net.config.in_channels != len(spec.channels):
+            raise ConfigError(f"the {name} model's reward network takes {net.config.in_channels} channels but its "
+                              f"feature spec has {len(spec.channels)}: {list(spec.channels)}")
+        self.stack = FeatureStack.from_spec(spec)  # the model's own layers and parameters, by name
+        self.grid = self.stack.grid
         self.reward_fn = NumpyRewardFunction(net)
         self.controller = Controller(self.config.controller)
         self.predictor = predictor
