@@ -23,10 +23,10 @@ import time
 
 import numpy as np
 
+from solonav.sim.forces import SocialForceParams
 from solonav.sim.humans import HumanPolicy, make_human_policy
 from solonav.sim.robot import ActionXY
 from solonav.sim.scenarios import make_scene
-from solonav.sim.social_force import SocialForceParams
 from solonav.sim.world import HumanConfig, World, WorldConfig
 
 

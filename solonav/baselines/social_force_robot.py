@@ -5,9 +5,9 @@ Each step the robot's acceleration is the sum of
 * the desired force ``(v0 e - v) / tau`` toward its goal (``v0`` = the robot's ``v_pref``, slowed linearly within
   ``goal_slowdown_radius`` of the goal, ``tau`` = ``relaxation_time / desired_factor``);
 * the social force of every human within ``interaction_range``, from their positions and velocities, exactly as
-  one human feels another (:func:`solonav.sim.social_force.social_force`, times ``social_factor``);
+  one human feels another (:func:`solonav.sim.forces.social_force`, times ``social_factor``);
 * the obstacle force ``obstacle_factor * exp(-(d - r) / sigma)`` away from the nearest point of the static map
-  (:func:`solonav.sim.social_force.nearest_obstacle_points`, ``d`` its distance from the robot's centre, ``r`` the
+  (:func:`solonav.sim.forces.nearest_obstacle_points`, ``d`` its distance from the robot's centre, ``r`` the
   robot's radius), when the episode gives one (``EpisodeInfo.static_map``).
 
 With the interaction forces ``F`` held over the step, ``dv/dt = (v_des - v) / tau + F`` is integrated exactly
@@ -30,9 +30,9 @@ import math
 import numpy as np
 
 from solonav.baselines.orca import velocity_to_unicycle
+from solonav.sim.forces import SocialForceParams, nearest_obstacle_points, social_force
 from solonav.sim.obstacles import ObstacleSet
 from solonav.sim.robot import ActionVW, ActionXY, Command
-from solonav.sim.social_force import SocialForceParams, nearest_obstacle_points, social_force
 from solonav.sim.world import EpisodeInfo, Observation
 from solonav.utils.validation import ConfigError, check_positive, with_options
 

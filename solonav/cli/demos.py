@@ -16,9 +16,8 @@ CASE_SPLITS = ("train", "val", "test")
 
 
 def _add_world_args(p: argparse.ArgumentParser) -> None:
-    from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
+    from solonav.sim.scenarios import SCENARIOS
 
-    _load_extra_scenarios()
     p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
     p.add_argument("--split", default="train", choices=CASE_SPLITS,
                    help="which CrowdNav cases (seeds val 0+i, test 1000+i, train 2000+i)")

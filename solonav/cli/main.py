@@ -57,9 +57,8 @@ def _specs(args: argparse.Namespace):
 
 def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     from solonav.policies import POLICIES
-    from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
+    from solonav.sim.scenarios import SCENARIOS
 
-    _load_extra_scenarios()
     p.add_argument("--policy", default="orca", choices=sorted(POLICIES), help="robot policy")
     p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
     p.add_argument("--split", default="test", choices=SPLITS, help="CrowdNav seeds: val 0+i, test 1000+i, train 2000+i")
@@ -231,8 +230,9 @@ def cmd_features(args: argparse.Namespace) -> int:
 
 def cmd_navigate(args: argparse.Namespace) -> int:
     """The three-layer stack on a map: goal ordering, Voronoi global paths, the SoLo local planner."""
-    from solonav.planning.maps import example_map_path, load_map
+    from solonav.planning.map_files import load_map
     from solonav.planning.navigate import navigate, plot_navigation
+    from solonav.planning.office import example_map_path
     from solonav.policies import policy_factory
     from solonav.utils.io import picture_format
 
@@ -314,6 +314,10 @@ def build_parser() -> argparse.ArgumentParser:
     from solonav.cli import demos as demos_cli
 
     demos_cli.register(sub)
+
+    from solonav.cli.baselines import register as register_baselines
+
+    register_baselines(sub)
 
     from solonav.cli.benchmark import register as register_benchmark
     from solonav.cli.predict import register as register_predict

@@ -55,9 +55,8 @@ def _picture(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     """Add the ``ros`` command group to the ``solonav`` parser."""
     from solonav.cli.common import SPLITS, point
-    from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
+    from solonav.sim.scenarios import SCENARIOS
 
-    _load_extra_scenarios()
     ros = sub.add_parser("ros", help="ROS 1 nodes: the SoLo planner, the simulator, the global planner, a map server")
     group = ros.add_subparsers(dest="ros_command", required=True)
 

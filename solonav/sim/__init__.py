@@ -11,6 +11,7 @@ import importlib
 from typing import Any
 
 _LAZY = {
+    "solonav.sim.humans": ("HUMAN_POLICIES",),
     "solonav.sim.obstacles": ("CircleObstacle", "ObstacleSet", "PolygonObstacle"),
     "solonav.sim.robot": ("ActionVW", "ActionXY", "RobotConfig"),
     "solonav.sim.scenarios": ("SCENARIOS", "ScenarioError", "Scene", "case_seed", "make_scene"),

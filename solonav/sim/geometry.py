@@ -51,8 +51,3 @@ def points_in_polygon(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
         x_cross = xa + (y - ya) * (xb - xa) / (yb - ya)
     crossings = straddles & (x < x_cross)
     return (np.count_nonzero(crossings, axis=1) % 2) == 1
-
-
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angles to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi

@@ -43,7 +43,7 @@ from gymnasium import spaces
 
 from solonav.sim.crowdnav_reward import RewardConfig
 from solonav.sim.robot import ActionVW, ActionXY
-from solonav.sim.scenarios import SCENARIOS, SPLIT_SIZES, Scene, _load_extra_scenarios, make_scene
+from solonav.sim.scenarios import SCENARIOS, SPLIT_SIZES, Scene, make_scene
 from solonav.sim.world import Event, Observation, StepResult, World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in
 
@@ -63,7 +63,7 @@ class CrowdNavEnv(gymnasium.Env):
                  scenario_options: dict[str, Any] | None = None, render_mode: str | None = None,
                  render_size: tuple[int, int] = (480, 480)) -> None:
         super().__init__()
-        check_in("scenario", scenario, _scenario_names())
+        check_in("scenario", scenario, SCENARIOS)
         check_in("split", split, SPLIT_SIZES)
         check_in("observation", observation, OBSERVATION_MODES)
         if render_mode is not None:
@@ -236,11 +236,6 @@ class CrowdNavEnv(gymnasium.Env):
         self._drawer = None
         self._figure = None
         super().close()
-
-
-def _scenario_names() -> list[str]:
-    _load_extra_scenarios()  # the scenes beyond CrowdNav's crossings register on import
-    return list(SCENARIOS)
 
 
 ENV_IDS = {

@@ -1,77 +1,63 @@
-"""Human motion policies. A policy maps the world's current state to every human's velocity for the next step.
+"""Human motion policies (crowd models), found by name in ``HUMAN_POLICIES``: a policy maps the world's current
+state to every human's velocity for the next step.
 
-Policies are vectorised over all humans where the model allows it (social force); ORCA runs one RVO2
-planner per human, as CrowdNav does.
+``orca`` (:class:`solonav.sim.orca.ORCAHumans`, one RVO2 planner per human, as CrowdNav) and ``social_force``
+(:class:`solonav.sim.social_force.SocialForceHumans`, vectorised over all humans) are registered here as lazy
+references, so this module stays light and knows neither; both read the world through :class:`CrowdState`.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from solonav.sim.orca import ORCAParams, ORCAPlanner
+from solonav.utils.registry import Registry
 
 if TYPE_CHECKING:
-    from solonav.sim.world import World
+    from solonav.sim.obstacles import ObstacleSet
+    from solonav.sim.robot import RobotConfig
+    from solonav.sim.scenarios import Scene
+
+
+class CrowdState(Protocol):
+    """What a crowd model reads of the world (and, for new goals, writes: ``human_goal``); the World has it."""
+
+    time: float
+    time_step: float
+    scene: Scene | None
+    obstacles: ObstacleSet
+    robot_config: RobotConfig
+    robot_pos: np.ndarray
+    robot_vel: np.ndarray
+    human_pos: np.ndarray
+    human_vel: np.ndarray
+    human_goal: np.ndarray
+    human_radius: np.ndarray
+    human_v_pref: np.ndarray
 
 
 class HumanPolicy(Protocol):
     """What the world asks of a crowd model."""
 
-    def reset(self, world: World) -> None:
+    def reset(self, world: CrowdState) -> None:
         """Prepare for a new episode (the world's scene, robot and obstacles are set)."""
 
-    def velocities(self, world: World) -> np.ndarray:
+    def velocities(self, world: CrowdState) -> np.ndarray:
         """Velocities (N, 2) the humans take during the next step, from the state at the current time."""
 
 
-class ORCAHumans:
-    """Every human plans with its own RVO2 simulation, as in CrowdNav (see :mod:`solonav.sim.orca`)."""
-
-    def __init__(self, params: ORCAParams | None = None) -> None:
-        self.params = params or ORCAParams()
-        self.planners: list[ORCAPlanner] = []
-
-    def reset(self, world: World) -> None:
-        radii = world.human_radius
-        n = len(radii)
-        self.planners = []
-        for i in range(n):
-            others = np.delete(radii, i)
-            if world.robot_config.visible:
-                others = np.append(others, world.robot_config.radius)
-            self.planners.append(ORCAPlanner(world.time_step, self.params, float(radii[i]),
-                                             float(world.human_v_pref[i]), others, world.obstacles))
-
-    def velocities(self, world: World) -> np.ndarray:
-        pos = world.human_pos.tolist()
-        vel = world.human_vel.tolist()
-        goals = world.human_goal.tolist()
-        if world.robot_config.visible:
-            robot_pos, robot_vel = world.robot_pos.tolist(), world.robot_vel.tolist()
-        out = np.empty((len(pos), 2))
-        for i, planner in enumerate(self.planners):
-            other_pos = pos[:i] + pos[i + 1:]
-            other_vel = vel[:i] + vel[i + 1:]
-            if world.robot_config.visible:
-                other_pos.append(robot_pos)
-                other_vel.append(robot_vel)
-            out[i] = planner.velocity(pos[i], vel[i], goals[i], other_pos, other_vel)
-        return out
-
-    def peek_velocities(self, world: World) -> np.ndarray:
-        """The same as :meth:`velocities`: each call sets every agent's state afresh, so it changes nothing."""
-        return self.velocities(world)
+HUMAN_POLICIES: Registry = Registry("human policy")
+HUMAN_POLICIES.register("orca", "solonav.sim.orca:ORCAHumans",
+                        description="CrowdNav's ORCA through the real RVO2 library (pyrvo)")
+HUMAN_POLICIES.register("social_force", "solonav.sim.social_force:SocialForceHumans",
+                        description="Helbing & Molnar's social force as PedSim implements it, with groups and queues")
 
 
-def make_human_policy(name: str, **options) -> HumanPolicy:
-    """A crowd model by name: ``orca`` or ``social_force``."""
-    from solonav.utils.validation import check_in
+def make_human_policy(name: str, params: Any = None, **options: Any) -> HumanPolicy:
+    """The crowd model ``name`` (a ``HUMAN_POLICIES`` entry) from its parameters ``params`` (e.g.
+    :class:`~solonav.sim.orca.ORCAParams`) and/or ``options``, that dataclass's fields by name."""
+    return HUMAN_POLICIES[name](params, **options)
 
-    check_in("humans.policy", name, ("orca", "social_force"))
-    if name == "orca":
-        return ORCAHumans(ORCAParams(**options))
-    from solonav.sim.social_force import SocialForceHumans
 
-    return SocialForceHumans(**options)
+__all__ = ["HUMAN_POLICIES", "CrowdState", "HumanPolicy", "make_human_policy"]

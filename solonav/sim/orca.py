@@ -4,17 +4,22 @@ Each agent that plans with ORCA owns its own RVO2 simulation holding itself (age
 observes. Every step it copies in their positions and velocities, prefers a velocity toward its own goal
 (capped at unit length, CrowdNav's rule, which equals v_pref for CrowdNav's v_pref = 1) while the others
 prefer zero (their goals are unknown to it), takes one RVO2 step and reads back its own new velocity.
+:class:`ORCAHumans` is the crowd model ``orca`` of :data:`solonav.sim.humans.HUMAN_POLICIES`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyrvo
 
 from solonav.sim.obstacles import ObstacleSet
-from solonav.utils.validation import ConfigError, check_positive
+from solonav.utils.validation import ConfigError, check_positive, with_options
+
+if TYPE_CHECKING:
+    from solonav.sim.humans import CrowdState
 
 
 @dataclass(frozen=True)
@@ -76,3 +81,44 @@ class ORCAPlanner:
         sim.do_step()
         v = sim.get_agent_velocity(0)
         return v.x, v.y
+
+
+class ORCAHumans:
+    """Every human plans with its own RVO2 simulation, as in CrowdNav; options are :class:`ORCAParams` fields."""
+
+    def __init__(self, params: ORCAParams | None = None, **options: Any) -> None:
+        self.params = with_options(params or ORCAParams(), "orca", options)
+        self.planners: list[ORCAPlanner] = []
+
+    def reset(self, world: CrowdState) -> None:
+        """One planner per human, observing every other human (and the robot when it is visible)."""
+        radii = world.human_radius
+        n = len(radii)
+        self.planners = []
+        for i in range(n):
+            others = np.delete(radii, i)
+            if world.robot_config.visible:
+                others = np.append(others, world.robot_config.radius)
+            self.planners.append(ORCAPlanner(world.time_step, self.params, float(radii[i]),
+                                             float(world.human_v_pref[i]), others, world.obstacles))
+
+    def velocities(self, world: CrowdState) -> np.ndarray:
+        """Every human's next velocity (N, 2) from its own planner, given everyone's current state."""
+        pos = world.human_pos.tolist()
+        vel = world.human_vel.tolist()
+        goals = world.human_goal.tolist()
+        if world.robot_config.visible:
+            robot_pos, robot_vel = world.robot_pos.tolist(), world.robot_vel.tolist()
+        out = np.empty((len(pos), 2))
+        for i, planner in enumerate(self.planners):
+            other_pos = pos[:i] + pos[i + 1:]
+            other_vel = vel[:i] + vel[i + 1:]
+            if world.robot_config.visible:
+                other_pos.append(robot_pos)
+                other_vel.append(robot_vel)
+            out[i] = planner.velocity(pos[i], vel[i], goals[i], other_pos, other_vel)
+        return out
+
+    def peek_velocities(self, world: CrowdState) -> np.ndarray:
+        """The same as :meth:`velocities`: each call sets every agent's state afresh, so it changes nothing."""
+        return self.velocities(world)

@@ -6,16 +6,23 @@ randomness is a local ``np.random.RandomState(seed)``, the same Mersenne-Twister
 ``np.random.seed(seed)`` followed by ``np.random.random()`` draws, so no global state is touched.
 
 Seeds follow CrowdNav: validation case i has seed i, test case i seed 1000 + i, training case i seed 2000 + i.
+
+Every scenario is a ``SCENARIOS`` entry, registered below: the crossings as objects, the scenes of
+:mod:`solonav.sim.scenes` (room, hall) as lazy references, loaded on first use. A new scenario is one factory
+``f(seed, **options) -> Scene`` and one ``SCENARIOS.register(name, f)``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
+from solonav.sim.social import DISCOMFORT_DIST
+from solonav.utils.registry import Registry
 from solonav.utils.validation import ConfigError, check_in, check_positive, with_options
 
 SPLIT_OFFSETS = {"val": 0, "test": 1000, "train": 2000}
@@ -126,7 +133,7 @@ class CrowdNavLayout:
     human_radius: float = 0.3
     human_v_pref: float = 1.0
     robot_radius: float = 0.3
-    discomfort_dist: float = 0.2
+    discomfort_dist: float = DISCOMFORT_DIST
     max_tries: int = 10_000
 
     def __post_init__(self) -> None:
@@ -219,27 +226,18 @@ def square_crossing(seed: int, layout: CrowdNavLayout | None = None, **overrides
 
 
 SceneFactory = Callable[..., Scene]
-SCENARIOS: dict[str, SceneFactory] = {
-    "circle_crossing": circle_crossing,
-    "square_crossing": square_crossing,
-}
+SCENARIOS: Registry[SceneFactory] = Registry("scenario")
+SCENARIOS.register("circle_crossing", circle_crossing, description="CrowdNav's circle crossing (5 people, 4 m circle)")
+SCENARIOS.register("square_crossing", square_crossing, description="CrowdNav's square crossing (5 people, 10 m square)")
+SCENARIOS.register("room", "solonav.sim.scenes:room", description="a furnished 10 m x 10 m room with walls")
+SCENARIOS.register("hall", "solonav.sim.scenes:hall",
+                   description="the paper's PedSim-like 30 m hall: social force, groups, a queue")
 
 
-def register_scenario(name: str, factory: SceneFactory) -> None:
-    """Make a scenario available by name to ``make_scene`` and the command line."""
-    SCENARIOS[name] = factory
-
-
-def make_scene(name: str, split: str = "test", index: int = 0, **options) -> Scene:
+def make_scene(name: str, split: str = "test", index: int = 0, **options: Any) -> Scene:
     """Scene ``index`` of ``split`` for the scenario ``name`` (CrowdNav's seeding), with scenario options."""
-    _load_extra_scenarios()
-    check_in("scenario", name, SCENARIOS)
-    return SCENARIOS[name](case_seed(split, index), **options)
-
-
-def _load_extra_scenarios() -> None:
-    # Scenes with obstacles and social-force crowds live in their own module; importing it registers them.
-    import solonav.sim.scenes  # noqa: F401
+    factory = SCENARIOS[name]
+    return factory(case_seed(split, index), **options)
 
 
 __all__ = [
@@ -255,6 +253,5 @@ __all__ = [
     "case_seed",
     "circle_crossing",
     "make_scene",
-    "register_scenario",
     "square_crossing",
 ]

@@ -1,4 +1,6 @@
-"""Scenes beyond CrowdNav's crossings (a room with furniture, the paper's PedSim-like hall); registered on import.
+"""Scenes beyond CrowdNav's crossings (a room with furniture, the paper's PedSim-like hall).
+
+They are ``solonav.sim.scenarios.SCENARIOS`` entries, registered there as lazy references to this module.
 
 ``room``: a 10 m x 10 m room (walls as thin rectangles) with chairs (0.45 m squares), tables (1.2 x 0.8 m
 rectangles or 0.5 m-radius round tables) placed at random, never on the robot's start (0, -4) or goal (0, 4)
@@ -20,11 +22,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
-from solonav.sim.scenarios import GoalRegion, ScenarioError, Scene, apply_options, register_scenario
+from solonav.sim.scenarios import GoalRegion, ScenarioError, Scene, apply_options
 from solonav.utils.validation import ConfigError, check_positive
 
 WALL_THICKNESS = 0.2
@@ -191,7 +194,7 @@ ROOM_HALF = 5.0
 ROOM_LAYOUTS = 50  # furniture layouts tried before giving up on a passage
 
 
-def room(seed: int, layout: RoomLayout | None = None, **overrides) -> Scene:
+def room(seed: int, layout: RoomLayout | None = None, **overrides: Any) -> Scene:
     """A furnished 10 m x 10 m room; options are :class:`RoomLayout` fields."""
     layout = apply_options(RoomLayout, "room", layout, overrides)
     rng = np.random.default_rng(seed)
@@ -278,134 +281,166 @@ HALL_LAYOUTS = 50
 GROUP_TRIES = 200  # group placements (each a free centre and goal) tried before giving up
 
 
-def hall(seed: int, layout: HallLayout | None = None, **overrides) -> Scene:
-    """The paper's PedSim-like 30 m x 30 m hall; options are :class:`HallLayout` fields."""
-    layout = apply_options(HallLayout, "hall", layout, overrides)
-    rng = np.random.default_rng(seed)
-    sampler = _Sampler(rng, "hall", seed, layout.max_tries)
+@dataclass(frozen=True)
+class _Lane:
+    """The queue's lane in front of the counter, kept clear of furniture and of everyone else."""
+
+    xmin: float
+    xmax: float
+    ymin: float
+    ymax: float
+
+    def contains(self, c: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Which points (K, 2) lie within the lane grown by ``margin``."""
+        return ((c[:, 0] > self.xmin - margin) & (c[:, 0] < self.xmax + margin)
+                & (c[:, 1] > self.ymin - margin) & (c[:, 1] < self.ymax + margin))
+
+
+def _hall_tables(sampler: _Sampler, layout: HallLayout, bodies: list, start: np.ndarray, goal: np.ndarray,
+                 lane: _Lane) -> list:
+    """One draw of the hall's tables, 1.2 m apart from each other and from ``bodies`` (which grows with them)."""
+    rng = sampler.rng
+    tables: list = []
+    for k in range(layout.n_tables):
+        angle = float(rng.uniform(0, np.pi / 2))
+        round_table = rng.random() < 0.5
+        bound = ROUND_TABLE_RADIUS if round_table else math.hypot(*TABLE_SIZE) / 2
+        clear_ends = bound + layout.robot_radius + 1.0
+
+        def ok(c: np.ndarray, bound: float = bound, clear_ends: float = clear_ends) -> np.ndarray:
+            # 1.2 m between pieces for people to pass; clear of the robot's ends, the queue and its exit.
+            return (_clear_of(c, start, clear_ends) & _clear_of(c, goal, clear_ends)
+                    & _clear_of(c, np.array(QUEUE_EXIT), bound + 1.0) & ~lane.contains(c, bound + 1.0)
+                    & _apart(c, bodies, bound, 1.2))
+
+        lim = HALL_HALF - 2.5
+        c = sampler.point((-lim, -lim), (lim, lim), ok, f"table {k}", "too many tables (reduce n_tables)")
+        center = (float(c[0]), float(c[1]))
+        if round_table:
+            tables.append(CircleObstacle(center, ROUND_TABLE_RADIUS, label="round_table"))
+        else:
+            tables.append(PolygonObstacle.rectangle(center, *TABLE_SIZE, angle, label="table"))
+        bodies.append((center[0], center[1], bound))
+    return tables
+
+
+def _hall_obstacles(sampler: _Sampler, layout: HallLayout, start: np.ndarray, goal: np.ndarray,
+                    lane: _Lane) -> ObstacleSet:
+    """Walls, counter, pillars and the first draw of tables that leaves the robot a passage from start to goal."""
     half = HALL_HALF
-    start, goal = np.array(HALL_ROBOT_START), np.array(HALL_ROBOT_GOAL)
-    bounds = (-half, half, -half, half)
-    r = layout.human_radius
-    slots = np.array([[QUEUE_HEAD[0], QUEUE_HEAD[1] - k * QUEUE_SPACING] for k in range(layout.queue_len)])
-    # The queue's lane, kept clear of furniture and of everyone else.
-    lane = (QUEUE_HEAD[0] - 1.2, QUEUE_HEAD[0] + 1.2,
-            (slots[-1, 1] if len(slots) else QUEUE_HEAD[1]) - 0.8, half)
-
-    def in_lane(c: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        return ((c[:, 0] > lane[0] - margin) & (c[:, 0] < lane[1] + margin)
-                & (c[:, 1] > lane[2] - margin) & (c[:, 1] < lane[3] + margin))
-
     fixed = _walls(half) + [PolygonObstacle.rectangle(COUNTER_CENTER, *COUNTER_SIZE, label="counter")]
     fixed += [CircleObstacle(c, PILLAR_RADIUS, label="pillar") for c in PILLARS]
     fixed_bodies = [(x, y, PILLAR_RADIUS) for x, y in PILLARS]
     fixed_bodies.append((*COUNTER_CENTER, math.hypot(*COUNTER_SIZE) / 2))
     for _ in range(HALL_LAYOUTS):
-        bodies = list(fixed_bodies)
-        tables: list = []
-        for k in range(layout.n_tables):
-            angle = float(rng.uniform(0, np.pi / 2))
-            round_table = rng.random() < 0.5
-            bound = ROUND_TABLE_RADIUS if round_table else math.hypot(*TABLE_SIZE) / 2
-            clear_ends = bound + layout.robot_radius + 1.0
-
-            def ok(c: np.ndarray, bound: float = bound, clear_ends: float = clear_ends,
-                   bodies: list = bodies) -> np.ndarray:
-                # 1.2 m between pieces for people to pass; clear of the robot's ends, the queue and its exit.
-                return (_clear_of(c, start, clear_ends) & _clear_of(c, goal, clear_ends)
-                        & _clear_of(c, np.array(QUEUE_EXIT), bound + 1.0) & ~in_lane(c, bound + 1.0)
-                        & _apart(c, bodies, bound, 1.2))
-
-            lim = half - 2.5
-            c = sampler.point((-lim, -lim), (lim, lim), ok, f"table {k}", "too many tables (reduce n_tables)")
-            center = (float(c[0]), float(c[1]))
-            if round_table:
-                tables.append(CircleObstacle(center, ROUND_TABLE_RADIUS, label="round_table"))
-            else:
-                tables.append(PolygonObstacle.rectangle(center, *TABLE_SIZE, angle, label="table"))
-            bodies.append((center[0], center[1], bound))
+        tables = _hall_tables(sampler, layout, list(fixed_bodies), start, goal, lane)
         obstacles = ObstacleSet(tuple(fixed + tables))
-        if passage_exists(obstacles, start, goal, layout.robot_radius, bounds, resolution=0.25):
-            break
-    else:
-        raise ScenarioError(f"hall (seed {seed}): no layout of {layout.n_tables} tables out of {HALL_LAYOUTS} left "
-                            f"the robot a passage from start to goal; reduce n_tables")
+        if passage_exists(obstacles, start, goal, layout.robot_radius, (-half, half, -half, half), resolution=0.25):
+            return obstacles
+    raise ScenarioError(f"hall (seed {sampler.seed}): no layout of {layout.n_tables} tables out of {HALL_LAYOUTS} "
+                        f"left the robot a passage from start to goal; reduce n_tables")
+
+
+class _HallCrowd:
+    """The hall's people as they are placed: starts and goals free of obstacles and the lane, apart from the
+    robot's and from each other's."""
 
     hint = "the hall is too crowded (reduce human_num)"
-    lim = half - r - 0.5
-    starts_placed: list = [(start[0], start[1], layout.robot_radius)]
-    goals_placed: list = [(goal[0], goal[1], layout.robot_radius)]
-    starts: list[np.ndarray] = []
-    goals: list[np.ndarray] = []
 
-    def free_start(c: np.ndarray) -> np.ndarray:
-        return _free(obstacles, c, r + GAP) & ~in_lane(c) & _apart(c, starts_placed, r, GAP)
+    def __init__(self, obstacles: ObstacleSet, lane: _Lane, layout: HallLayout, start: np.ndarray,
+                 goal: np.ndarray) -> None:
+        self.obstacles, self.lane, self.r = obstacles, lane, layout.human_radius
+        self.lim = HALL_HALF - self.r - 0.5
+        self.starts_placed: list = [(start[0], start[1], layout.robot_radius)]
+        self.goals_placed: list = [(goal[0], goal[1], layout.robot_radius)]
+        self.starts: list[np.ndarray] = []
+        self.goals: list[np.ndarray] = []
 
-    def free_goal(c: np.ndarray, origin: np.ndarray) -> np.ndarray:
-        return (_free(obstacles, c, r + GAP) & ~in_lane(c) & _apart(c, goals_placed, r, GAP)
-                & (np.linalg.norm(c - origin, axis=1) >= 5.0))
+    def free_start(self, c: np.ndarray) -> np.ndarray:
+        return (_free(self.obstacles, c, self.r + GAP) & ~self.lane.contains(c)
+                & _apart(c, self.starts_placed, self.r, GAP))
 
-    # The queue: its first members stand at the slots, which are also their goals.
-    queue_n = min(layout.queue_len, layout.human_num)
-    for k in range(queue_n):
-        starts.append(slots[k].copy())
-        goals.append(slots[k].copy())
-        starts_placed.append((slots[k, 0], slots[k, 1], r))
-        goals_placed.append((slots[k, 0], slots[k, 1], r))
+    def free_goal(self, c: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        return (_free(self.obstacles, c, self.r + GAP) & ~self.lane.contains(c)
+                & _apart(c, self.goals_placed, self.r, GAP) & (np.linalg.norm(c - origin, axis=1) >= 5.0))
 
-    # Walking groups of two or three, side by side across their walking direction.
-    groups: list[list[int]] = []
-    spacing = 2 * r + GAP
-    for g in range(layout.n_groups):
-        left = layout.human_num - len(starts)
-        size = min(int(rng.integers(2, 4)), left)
-        if size < 2:
-            break
-        offsets = (np.arange(size) - (size - 1) / 2) * spacing
+    def add(self, start: np.ndarray, goal: np.ndarray) -> None:
+        self.starts.append(start)
+        self.goals.append(goal)
+        self.starts_placed.append((start[0], start[1], self.r))
+        self.goals_placed.append((goal[0], goal[1], self.r))
+
+    def place_group(self, sampler: _Sampler, g: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+        """Starts and goals of walking group ``g``: ``size`` people side by side across their walking direction."""
+        lim = self.lim
+        offsets = (np.arange(size) - (size - 1) / 2) * (2 * self.r + GAP)
         for _ in range(GROUP_TRIES):
-            center = sampler.point((-lim, -lim), (lim, lim), free_start, f"group {g}", hint)
-            target = sampler.point((-lim, -lim), (lim, lim), lambda c, o=center: free_goal(c, o),
-                                   f"group {g} goal", hint)
+            center = sampler.point((-lim, -lim), (lim, lim), self.free_start, f"group {g}", self.hint)
+            target = sampler.point((-lim, -lim), (lim, lim), lambda c, o=center: self.free_goal(c, o),
+                                   f"group {g} goal", self.hint)
             heading = (target - center) / np.linalg.norm(target - center)
             side = np.array([-heading[1], heading[0]])
             members = center + offsets[:, None] * side
             member_goals = target + offsets[:, None] * side
-            if (free_start(members).all() and np.all(np.abs(members) <= lim)
-                    and np.all([free_goal(m[None], center)[0] for m in member_goals])
+            if (self.free_start(members).all() and np.all(np.abs(members) <= lim)
+                    and np.all([self.free_goal(m[None], center)[0] for m in member_goals])
                     and np.all(np.abs(member_goals) <= lim)):
+                return members, member_goals
+        raise ScenarioError(f"hall (seed {sampler.seed}): could not place group {g} after {GROUP_TRIES} tries; "
+                            f"{self.hint}")
+
+    def groups(self, sampler: _Sampler, layout: HallLayout) -> list[list[int]]:
+        """Up to ``layout.n_groups`` walking groups of two or three, while people are left to place."""
+        groups: list[list[int]] = []
+        for g in range(layout.n_groups):
+            size = min(int(sampler.rng.integers(2, 4)), layout.human_num - len(self.starts))
+            if size < 2:
                 break
-        else:
-            raise ScenarioError(f"hall (seed {seed}): could not place group {g} after {GROUP_TRIES} tries; "
-                                f"{hint}")
-        groups.append(list(range(len(starts), len(starts) + size)))
-        for m, mg in zip(members, member_goals, strict=True):
-            starts.append(m)
-            goals.append(mg)
-            starts_placed.append((m[0], m[1], r))
-            goals_placed.append((mg[0], mg[1], r))
+            members, member_goals = self.place_group(sampler, g, size)
+            groups.append(list(range(len(self.starts), len(self.starts) + size)))
+            for m, mg in zip(members, member_goals, strict=True):
+                self.add(m, mg)
+        return groups
 
-    # Everyone else walks alone.
-    for i in range(len(starts), layout.human_num):
-        s = sampler.point((-lim, -lim), (lim, lim), free_start, f"human {i} start", hint)
-        starts_placed.append((s[0], s[1], r))
-        g = sampler.point((-lim, -lim), (lim, lim), lambda c, s=s: free_goal(c, s), f"human {i} goal", hint)
-        goals_placed.append((g[0], g[1], r))
-        starts.append(s)
-        goals.append(g)
+    def singles(self, sampler: _Sampler, human_num: int) -> None:
+        """Everyone not yet placed, walking alone."""
+        lim = self.lim
+        for i in range(len(self.starts), human_num):
+            s = sampler.point((-lim, -lim), (lim, lim), self.free_start, f"human {i} start", self.hint)
+            g = sampler.point((-lim, -lim), (lim, lim), lambda c, s=s: self.free_goal(c, s), f"human {i} goal",
+                              self.hint)
+            self.add(s, g)
 
-    points = _goal_points(sampler, obstacles, half, 40, 0.8, 1.5, keep_out=lambda c: in_lane(c, 0.5))
+
+def hall(seed: int, layout: HallLayout | None = None, **overrides: Any) -> Scene:
+    """The paper's PedSim-like 30 m x 30 m hall; options are :class:`HallLayout` fields."""
+    layout = apply_options(HallLayout, "hall", layout, overrides)
+    sampler = _Sampler(np.random.default_rng(seed), "hall", seed, layout.max_tries)
+    half = HALL_HALF
+    start, goal = np.array(HALL_ROBOT_START), np.array(HALL_ROBOT_GOAL)
+    slots = np.array([[QUEUE_HEAD[0], QUEUE_HEAD[1] - k * QUEUE_SPACING] for k in range(layout.queue_len)])
+    lane = _Lane(QUEUE_HEAD[0] - 1.2, QUEUE_HEAD[0] + 1.2, (slots[-1, 1] if len(slots) else QUEUE_HEAD[1]) - 0.8,
+                 half)
+    obstacles = _hall_obstacles(sampler, layout, start, goal, lane)
+    crowd = _HallCrowd(obstacles, lane, layout, start, goal)
+    # The queue: its first members stand at the slots, which are also their goals.
+    queue_n = min(layout.queue_len, layout.human_num)
+    for k in range(queue_n):
+        crowd.add(slots[k].copy(), slots[k].copy())
+    groups = crowd.groups(sampler, layout)
+    crowd.singles(sampler, layout.human_num)
+
+    points = _goal_points(sampler, obstacles, half, 40, 0.8, 1.5, keep_out=lambda c: lane.contains(c, 0.5))
     extras = {"human_policy": "social_force"}
     if queue_n:
         extras.update(queue_members=list(range(queue_n)), queue_service_time=float(layout.service_time),
                       queue_exit_goal=QUEUE_EXIT)
-    return Scene("hall", seed, start, goal, np.pi / 2, np.array(starts).reshape(-1, 2),
-                 np.array(goals).reshape(-1, 2), r, layout.human_v_pref, obstacles=obstacles,
+    r = layout.human_radius
+    return Scene("hall", seed, start, goal, np.pi / 2, np.array(crowd.starts).reshape(-1, 2),
+                 np.array(crowd.goals).reshape(-1, 2), r, layout.human_v_pref, obstacles=obstacles,
                  bounds=(-half - 0.5, half + 0.5, -half - 0.5, half + 0.5),
                  goal_region=GoalRegion("points", tuple(map(tuple, points.tolist()))), groups=groups,
                  queue=slots if queue_n else None, extras=extras)
 
-
-register_scenario("room", room)
-register_scenario("hall", hall)
 
 __all__ = ["HallLayout", "RoomLayout", "hall", "passage_exists", "room"]

@@ -23,8 +23,9 @@ from functools import cached_property
 
 import numpy as np
 
+from solonav.sim.forces import SocialForceParams
 from solonav.sim.geometry import point_segment_distance
-from solonav.sim.humans import HumanPolicy, make_human_policy
+from solonav.sim.humans import HUMAN_POLICIES, HumanPolicy, make_human_policy
 from solonav.sim.obstacles import ObstacleSet
 from solonav.sim.orca import ORCAParams
 from solonav.sim.robot import (
@@ -38,13 +39,14 @@ from solonav.sim.robot import (
 )
 from solonav.sim.scenarios import Scene, make_scene
 from solonav.sim.sensors import Lidar, LidarConfig, LidarScan, PeopleTracker, PeopleTracks, TrackerConfig
-from solonav.sim.social_force import SocialForceParams
+from solonav.sim.social import DISCOMFORT_DIST
 from solonav.utils.validation import ConfigError, check_in, check_positive
 
 
 @dataclass(frozen=True)
 class HumanConfig:
-    """How the people move: ``orca`` (CrowdNav) or ``social_force``; optionally a new goal on arrival."""
+    """How the people move: ``orca`` (CrowdNav) or ``social_force`` (a ``HUMAN_POLICIES`` name, whose parameters
+    are the field of the same name); optionally a new goal on arrival."""
 
     policy: str = "orca"
     orca: ORCAParams = field(default_factory=ORCAParams)
@@ -52,7 +54,7 @@ class HumanConfig:
     social_force: SocialForceParams = field(default_factory=SocialForceParams)
 
     def __post_init__(self) -> None:
-        check_in("humans.policy", self.policy, ("orca", "social_force"))
+        check_in("humans.policy", self.policy, HUMAN_POLICIES)
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,7 @@ class WorldConfig:
 
     time_step: float = 0.25
     time_limit: float = 25.0
-    discomfort_dist: float = 0.2
+    discomfort_dist: float = DISCOMFORT_DIST
     robot: RobotConfig = field(default_factory=RobotConfig)
     humans: HumanConfig = field(default_factory=HumanConfig)
     lidar: LidarConfig = field(default_factory=LidarConfig)
@@ -201,9 +203,7 @@ class World:
         self.time_step = self.config.time_step
         if human_policy is None:
             humans = self.config.humans
-            params = humans.orca if humans.policy == "orca" else humans.social_force
-            options = {k: getattr(params, k) for k in type(params).__dataclass_fields__}
-            human_policy = make_human_policy(self.config.humans.policy, **options)
+            human_policy = make_human_policy(humans.policy, getattr(humans, humans.policy, None))
         self.human_policy = human_policy
         self.lidar = Lidar(self.config.lidar)
         self.tracker = PeopleTracker(self.config.tracker)

@@ -11,11 +11,11 @@ from solonav.baselines.social_force_robot import ROBOT_PARAMS, SocialForceRobot
 from solonav.eval.metrics import aggregate
 from solonav.eval.runner import EpisodeSpec, run_episodes
 from solonav.policies import policy_class, policy_factory
+from solonav.sim.forces import SocialForceParams
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet
 from solonav.sim.policy import RobotPolicy
 from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
 from solonav.sim.scenarios import Scene, make_scene
-from solonav.sim.social_force import SocialForceParams
 from solonav.sim.world import EpisodeInfo, Event, HumanStates, RobotState, World, WorldConfig
 from solonav.utils.validation import ConfigError
 

@@ -7,16 +7,12 @@ import math
 import numpy as np
 import pytest
 
+from solonav.sim.forces import SocialForceParams, nearest_obstacle_points, social_force
 from solonav.sim.humans import make_human_policy
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
 from solonav.sim.robot import ActionXY, RobotConfig
 from solonav.sim.scenarios import GoalRegion, Scene, make_scene
-from solonav.sim.social_force import (
-    SocialForceHumans,
-    SocialForceParams,
-    nearest_obstacle_points,
-    social_force,
-)
+from solonav.sim.social_force import SocialForceHumans
 from solonav.sim.world import Event, HumanConfig, World, WorldConfig
 from solonav.utils.validation import ConfigError
 
