@@ -54,10 +54,9 @@ class LayerSpec:
         return None if self.params_json is None else json.loads(self.params_json)
 
     def effective_params(self) -> dict[str, Any]:
-        """The recorded parameters, or the registered layer's defaults where none were recorded."""
-        if self.params_json is not None:
-            return json.loads(self.params_json)
-        return LAYERS[self.name].from_config(None).config() if self.name in LAYERS else {}
+        """The recorded parameters over the registered layer's defaults (what ``build`` gives the layer)."""
+        recorded = self.params or {}
+        return {**LAYERS[self.name].from_config(None).config(), **recorded} if self.name in LAYERS else recorded
 
     def build(self) -> FeatureLayer:
         """The layer by its registered name, with the recorded parameters."""
@@ -104,9 +103,9 @@ class FeatureSpec:
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f"malformed feature spec {data!r}: {exc}") from None
 
-    def check_compatible(self, other: FeatureSpec, what: str = "model") -> None:
-        """Refuse a model whose feature layout, layer parameters or grid differ from the configuration's, naming
-        each difference with both values (the model's first)."""
+    def check_compatible(self, other: FeatureSpec, what: str = "model", against: str = "configuration") -> None:
+        """Refuse a model whose feature layout, layer parameters or grid differ from this (the configuration's)
+        spec, naming each difference with both values (the model's first)."""
         problems = []
         if self.version != other.version:
             problems.append(f"feature version {other.version} vs {self.version}")
@@ -123,14 +122,17 @@ class FeatureSpec:
         if abs(self.resolution - other.resolution) > 1e-9:
             problems.append(f"resolution {other.resolution} m vs {self.resolution} m")
         if problems:
-            raise ConfigError(f"the {what} does not match the configuration: " + "; ".join(problems)
-                              + f" ({what} vs configuration)")
+            raise ConfigError(f"the {what} does not match the {against}: " + "; ".join(problems)
+                              + f" ({what} vs {against})")
 
 
 def _param_differences(theirs: LayerSpec, mine: LayerSpec) -> list[str]:
     a, b = theirs.effective_params(), mine.effective_params()
-    missing = "(none)"
-    return [f"layer {mine.name!r} parameter {key!r} {a.get(key, missing)!r} vs {b.get(key, missing)!r}"
+
+    def shown(params: dict, key: str) -> str:
+        return repr(params[key]) if key in params else "(none)"
+
+    return [f"layer {mine.name!r} parameter {key!r} {shown(a, key)} vs {shown(b, key)}"
             for key in sorted(set(a) | set(b)) if key not in a or key not in b or a[key] != b[key]]
 
 
@@ -153,7 +155,7 @@ class FeatureStack:
         """The stack ``spec`` records: its grid, and each layer by registered name with its recorded parameters."""
         stack = cls(spec.grid, [layer.build() for layer in spec.layers])
         # A layer registered under another name than its own, or whose channels differ, is refused here.
-        stack.spec.check_compatible(spec, what="feature spec")
+        stack.spec.check_compatible(spec, what="feature spec", against="stack its registered layers build")
         return stack
 
     @property
