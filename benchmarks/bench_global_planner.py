@@ -27,7 +27,8 @@ import numpy as np  # noqa: E402
 from solonav.planning.global_planner import VoronoiPlanner  # noqa: E402
 from solonav.planning.goal_order import held_karp, heuristic_order  # noqa: E402
 from solonav.planning.graph import grid_graph  # noqa: E402
-from solonav.planning.maps import example_map_path, load_map  # noqa: E402
+from solonav.planning.map_files import load_map  # noqa: E402
+from solonav.planning.office import example_map_path  # noqa: E402
 
 RADIUS = 0.3
 

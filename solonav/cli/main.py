@@ -57,6 +57,7 @@ def _specs(args: argparse.Namespace):
 
 def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     from solonav.policies import POLICIES
+    from solonav.sim.humans import HUMAN_POLICIES
     from solonav.sim.scenarios import SCENARIOS
 
     p.add_argument("--policy", default="orca", choices=sorted(POLICIES), help="robot policy")
@@ -73,7 +74,7 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--lookahead", choices=("cv", "oracle"), default=None,
                    help="value networks: humans at constant velocity (default) or CrowdNav's simulator oracle")
     p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
-    p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
+    p.add_argument("--human-policy", choices=sorted(HUMAN_POLICIES), default=None)
     p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
     p.add_argument("--time-limit", type=float, default=None,
                    help="episode time limit (s); default CrowdNav's 25 s, longer for long crossings (the hall: 55 s)")

@@ -7,7 +7,8 @@ from solonav.planning.global_planner import Path as GlobalPath
 from solonav.planning.global_planner import VoronoiPlanner
 from solonav.planning.goal_order import order_goals
 from solonav.planning.local_planner import LocalPlannerConfig, PlanStep, SoloPlanner, TrackPredictor
-from solonav.planning.maps import MapError, OccupancyMap, load_map, rasterize_obstacles, save_map
+from solonav.planning.map_files import load_map, save_map
+from solonav.planning.maps import MapError, OccupancyMap, rasterize_obstacles
 from solonav.planning.safety import SafetyConfig, SafetyReport, safe_command
 
 __all__ = ["PID", "Controller", "ControllerConfig", "GlobalPath", "LocalPlannerConfig", "MapError", "OccupancyMap",

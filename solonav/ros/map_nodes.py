@@ -36,7 +36,7 @@ def occupancy_map_from_msg(msg):
 
 def run_map_server(args) -> int:
     """Publish ``args.map`` latched on /map and /map_metadata until shutdown."""
-    from solonav.planning.maps import load_map
+    from solonav.planning.map_files import load_map
 
     occupancy_map = load_map(args.map)  # MapError (a ConfigError) names the file and field
     rospy = import_rospy()

@@ -230,7 +230,7 @@ MAP_GOAL = np.array([1.0e6, 1.0e6])  # map mode: the world's own goal is never r
 def map_scene(args):
     """A world on a map_server map (``--map``): its occupied cells as obstacles, ``--humans`` social-force people
     walking between free points (as ``solonav navigate``), the robot at ``--start``."""
-    from solonav.planning.maps import load_map
+    from solonav.planning.map_files import load_map
     from solonav.planning.navigate import free_points, map_obstacles
     from solonav.sim.scenarios import GoalRegion, Scene
 

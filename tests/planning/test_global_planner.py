@@ -9,7 +9,9 @@ import pytest
 
 from solonav.planning.free_space import PlanningError
 from solonav.planning.global_planner import VoronoiPlanner
-from solonav.planning.maps import OccupancyMap, example_map_path, load_map, rasterize_obstacles
+from solonav.planning.map_files import load_map
+from solonav.planning.maps import OccupancyMap, rasterize_obstacles
+from solonav.planning.office import example_map_path
 from solonav.planning.roadmap import RoadmapCache
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
 from solonav.utils.validation import ConfigError

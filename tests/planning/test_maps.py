@@ -9,19 +9,9 @@ import pytest
 import yaml
 from PIL import Image
 
-from solonav.planning.maps import (
-    FREE,
-    OCCUPIED,
-    UNKNOWN,
-    MapError,
-    OccupancyMap,
-    example_map_path,
-    image_to_grid,
-    load_map,
-    office_map,
-    rasterize_obstacles,
-    save_map,
-)
+from solonav.planning.map_files import image_to_grid, load_map, save_map
+from solonav.planning.maps import FREE, OCCUPIED, UNKNOWN, MapError, OccupancyMap, rasterize_obstacles
+from solonav.planning.office import example_map_path, office_map
 from solonav.sim.obstacles import CircleObstacle, ObstacleSet, PolygonObstacle
 from solonav.utils.validation import ConfigError
 

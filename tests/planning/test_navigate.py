@@ -9,8 +9,9 @@ import pytest
 
 from solonav.cli.main import main
 from solonav.planning.local_planner import solo_policy
-from solonav.planning.maps import example_map_path, load_map
+from solonav.planning.map_files import load_map
 from solonav.planning.navigate import map_obstacles, navigate
+from solonav.planning.office import example_map_path
 
 
 @pytest.fixture(scope="module")

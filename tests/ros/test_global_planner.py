@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import yaml
 
-from solonav.planning.maps import example_map_path, load_map
+from solonav.planning.map_files import load_map
+from solonav.planning.office import example_map_path
 from tests.ros.conftest import wait_for
 
 START = (2.0, 7.0)
