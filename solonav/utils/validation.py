@@ -101,6 +101,34 @@ def _integer(name: str, value: Any) -> int:
     return int(number)
 
 
+def _boolean(name: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
+def _string(name: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ConfigError(f"{name} must be a string, got {value!r}")
+    return value
+
+
+_SCALARS = {bool: _boolean, float: _number, int: _integer, str: _string}  # a field's type -> its converter
+
+
+def _convert_tuple(name: str, args: tuple, value: Any) -> tuple:
+    """``value`` as ``tuple[args]``: from a list or tuple, of a fixed length or (``tuple[T, ...]``) any."""
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"{name} must be a list, got {value!r}")
+    if len(args) == 2 and args[1] is Ellipsis:
+        args = (args[0],) * len(value)
+    elif not args:
+        return tuple(value)
+    elif len(args) != len(value):
+        raise ConfigError(f"{name} must be a list of {len(args)} items, got {value!r}")
+    return tuple(_convert(f"{name}[{i}]", h, v) for i, (h, v) in enumerate(zip(args, value, strict=True)))
+
+
 def _convert(name: str, hint: Any, value: Any) -> Any:
     """``value`` (parsed YAML or JSON) as the type annotation ``hint`` of the field ``name`` asks for: numbers from
     any spelling, tuples from lists, nested dataclasses from mappings; a value of the wrong kind raises ConfigError
@@ -115,28 +143,10 @@ def _convert(name: str, hint: Any, value: Any) -> Any:
         if value is not None and not isinstance(value, Mapping):
             raise ConfigError(f"{name} must be a mapping of {hint.__name__} fields, got {value!r}")
         return config_from_dict(hint, value, prefix=f"{name}.")  # type: ignore[arg-type]
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name} must be true or false, got {value!r}")
-        return value
-    if hint is float:
-        return _number(name, value)
-    if hint is int:
-        return _integer(name, value)
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{name} must be a string, got {value!r}")
-        return value
+    if hint in _SCALARS:
+        return _SCALARS[hint](name, value)
     if origin is tuple:
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"{name} must be a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            args = (args[0],) * len(value)
-        elif not args:
-            return tuple(value)
-        elif len(args) != len(value):
-            raise ConfigError(f"{name} must be a list of {len(args)} items, got {value!r}")
-        return tuple(_convert(f"{name}[{i}]", h, v) for i, (h, v) in enumerate(zip(args, value, strict=True)))
+        return _convert_tuple(name, args, value)
     return value
 
 
