@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-solonav/data/models/baselines}
 mkdir -p "$out/lstm_rl5000"
-run() { .venv/bin/python -m solonav.baselines.crowdnav_rl "$@"; }
+run() { .venv/bin/solonav baselines train "$@"; }
 for kind in cadrl lstm_rl sarl; do
   dest="$out/$kind.pt"
   [ "$kind" = lstm_rl ] && dest="$out/lstm_rl5000/lstm_rl.pt"

@@ -1,6 +1,6 @@
 """CrowdNav's value networks (CADRL, LSTM-RL, SARL), vectorised over a batch of joint states and all humans.
 
-Every network takes rotated joint states of shape ``(B, N, 13)`` (see :func:`solonav.baselines.crowdnav_rl.rotate`:
+Every network takes rotated joint states of shape ``(B, N, 13)`` (see :func:`solonav.baselines.joint_state.rotate`:
 the first 6 features of each row are the robot's, the same in every row; the last 7 are one human's) and
 returns values of shape ``(B, 1)``. Layer sizes are CrowdNav's ``policy.config`` defaults.
 
@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+
+from solonav.utils.registry import Registry
 
 SELF_STATE_DIM = 6
 HUMAN_STATE_DIM = 7
@@ -115,11 +117,17 @@ class SARLNet(nn.Module):
         return self.mlp3(torch.cat([state[:, 0, :SELF_STATE_DIM], pooled], dim=1))
 
 
-NETWORKS: dict[str, type[nn.Module]] = {"cadrl": CADRLNet, "lstm_rl": LSTMRLNet, "sarl": SARLNet}
+VALUE_NETWORKS: Registry[type[nn.Module]] = Registry("value network")
+"""The value networks by kind; ``multiagent_training`` is CrowdNav's: CADRL is trained on one human (and valued as
+the minimum over pairs in a crowd), LSTM-RL and SARL on the full crowd."""
+VALUE_NETWORKS.register("cadrl", CADRLNet, multiagent_training=False,
+                        description="CADRL: an MLP on each robot-human pair, the minimum over pairs")
+VALUE_NETWORKS.register("lstm_rl", LSTMRLNet, multiagent_training=True,
+                        description="LSTM-RL: an LSTM over the humans, farthest first, then an MLP")
+VALUE_NETWORKS.register("sarl", SARLNet, multiagent_training=True,
+                        description="SARL: pairwise embeddings pooled by attention with a global state, then an MLP")
 
 
 def make_value_net(kind: str) -> nn.Module:
-    """A fresh network of ``kind`` (cadrl, lstm_rl or sarl) with CrowdNav's layer sizes."""
-    if kind not in NETWORKS:
-        raise ValueError(f"value network kind must be one of {sorted(NETWORKS)}, got {kind!r}")
-    return NETWORKS[kind]()
+    """A fresh network of ``kind`` (see :data:`VALUE_NETWORKS`) with CrowdNav's layer sizes."""
+    return VALUE_NETWORKS[kind]()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shlex
 from types import SimpleNamespace
 
 import numpy as np
@@ -12,28 +13,28 @@ import torch
 from torch import nn
 
 from solonav.baselines.crowdnav_rl import (
-    COLLISION_PENALTY,
+    ValueNetworkPolicy,
+    load_value_net,
+    lookahead_reward,
+    sarl_policy,
+    save_value_net,
+    value_network_policy,
+)
+from solonav.baselines.crowdnav_train import (
     ReplayMemory,
     RLConfig,
-    ValueNetworkPolicy,
-    action_space,
     collect_il_data,
     discounted_values,
     fit_value_net,
     il_world_config,
-    joint_state,
-    load_value_net,
-    lookahead_reward,
-    main,
-    rotate,
-    sarl_policy,
-    save_value_net,
     step_reward,
     train_rl,
     training_scenario_options,
-    value_network_policy,
 )
-from solonav.baselines.value_nets import CADRLNet, LSTMRLNet, SARLNet, make_value_net
+from solonav.baselines.joint_state import action_space, joint_state, rotate
+from solonav.baselines.value_nets import VALUE_NETWORKS, CADRLNet, LSTMRLNet, SARLNet, make_value_net
+from solonav.cli.main import main as solonav_main
+from solonav.sim.crowdnav_reward import CROWDNAV_REWARD
 from solonav.sim.policy import RobotPolicy
 from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
 from solonav.sim.scenarios import make_scene
@@ -183,7 +184,7 @@ def test_lookahead_avoids_a_collision_ahead():
     obs = observation((0, 0), (0, 0), math.pi / 2, (0, 4), [(0, 0.75, 0, 0, 0.3)])
     values = policy.action_values(obs)
     straight_full = 5 * 4 + 5
-    assert values[straight_full] < COLLISION_PENALTY + 1e-9  # would end inside the human
+    assert values[straight_full] < CROWDNAV_REWARD.collision + 1e-9  # would end inside the human
     cmd = policy.act(obs)
     end = np.array([cmd.vx, cmd.vy]) * 0.25
     assert np.linalg.norm(end - [0, 0.75]) > 0.6
@@ -313,7 +314,7 @@ def test_value_nets_without_a_fitting_record_are_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"net\.pt: the cadrl value network weights do not fit .*Missing key"):
         load_value_net(path)
     path.with_suffix(".json").write_text(json.dumps({"kind": "gpt"}))
-    with pytest.raises(ConfigError, match=r"net\.pt: value network kind must be one of .*'gpt'"):
+    with pytest.raises(ConfigError, match=r"net\.pt: unknown value network 'gpt'; known: cadrl, lstm_rl, sarl"):
         load_value_net(path)
     path.with_suffix(".json").unlink()
     with pytest.raises(ConfigError, match=r"net\.json: no readable record naming the network kind of net\.pt"):
@@ -338,7 +339,7 @@ def test_save_load_round_trip(tmp_path):
 
 def test_train_command_and_policy_from_weights(tmp_path, capsys):
     out = tmp_path / "sarl.pt"
-    assert main(["sarl", "--il-episodes", "2", "--il-epochs", "2", "--rl-episodes", "2",
+    assert train(["sarl", "--il-episodes", "2", "--il-epochs", "2", "--rl-episodes", "2",
                  "--evaluation-interval", "1", "--validation-cases", "2", "--out", str(out)]) == 0
     record = json.loads(out.with_suffix(".json").read_text())
     il, rl = record["imitation_learning"], record["reinforcement_learning"]
@@ -357,15 +358,49 @@ def test_train_command_and_policy_from_weights(tmp_path, capsys):
 
 def test_continue_training_extends_the_record(tmp_path, capsys):
     first = tmp_path / "cadrl.pt"
-    assert main(["cadrl", "--il-episodes", "2", "--il-epochs", "1", "--rl-episodes", "2", "--evaluation-interval", "2",
+    assert train(["cadrl", "--il-episodes", "2", "--il-epochs", "1", "--rl-episodes", "2", "--evaluation-interval", "2",
                  "--validation-cases", "1", "--out", str(first)]) == 0
     more = tmp_path / "more.pt"
-    assert main(["cadrl", "--continue-from", str(first), "--rl-episodes", "2", "--epsilon-start", "0.1",
+    assert train(["cadrl", "--continue-from", str(first), "--rl-episodes", "2", "--epsilon-start", "0.1",
                  "--epsilon-decay", "1", "--evaluation-interval", "1", "--validation-cases", "1",
                  "--out", str(more)]) == 0
     record = json.loads(more.with_suffix(".json").read_text())
     phase = record["continued"][0]
     assert record["kind"] == "cadrl" and phase["cases"] == [4, 6]  # after IL's 0-1 and the first RL's 2-3
     assert [e["episode"] for e in phase["evaluations"]] == [0, 1, 2] and phase["kept"] in phase["evaluations"]
-    assert "--continue-from cadrl.pt" in record["command"] and load_value_net(more).kind == "cadrl"
+    first_command, more_command = record["command"].split(" && ")
+    assert first_command.startswith("solonav baselines train cadrl --il-episodes 2 --il-epochs 1")
+    assert more_command.startswith("solonav baselines train cadrl --il-episodes 3000")  # every option written out
+    assert f"--continue-from {first}" in more_command and load_value_net(more).kind == "cadrl"
     capsys.readouterr()
+
+
+def train(argv: list[str]) -> int:
+    """``solonav baselines train ARGV``: the trainer's one command line."""
+    return solonav_main(["baselines", "train", *argv])
+
+
+def test_the_recorded_command_reproduces_the_options():
+    """The record's command line parses back to the same options (defaults written out), and runs the trainer."""
+    from solonav.cli.baselines import command_line
+    from solonav.cli.main import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["baselines", "train", "lstm_rl", "--rl-episodes", "5", "--epsilon-decay", "2.5",
+                              "--out", "a b/c.pt"])
+    command = command_line(args.command_parser, args)
+    assert command.startswith("solonav baselines train lstm_rl --il-episodes 3000 ") and "'a b/c.pt'" in command
+    assert "--continue-from" not in command  # unset
+    again = parser.parse_args(shlex.split(command)[1:])
+    assert vars(again) == vars(args)
+    assert "--epsilon-decay 4000 " in command_line(args.command_parser, parser.parse_args(["baselines", "train",
+                                                                                           "sarl"]))
+
+
+def test_bad_kind_or_lookahead_is_refused_by_name(capsys):
+    assert train(["gpt", "--il-episodes", "1"]) == 2
+    assert "unknown value network 'gpt'; known: cadrl, lstm_rl, sarl" in capsys.readouterr().err
+    assert train(["sarl", "--lookahead", "psychic"]) == 2
+    assert "--lookahead must be one of ['cv', 'oracle'], got 'psychic'" in capsys.readouterr().err
+    assert VALUE_NETWORKS.names() == ["cadrl", "lstm_rl", "sarl"]
+    assert not VALUE_NETWORKS.info("cadrl")["multiagent_training"] and VALUE_NETWORKS.info("sarl")["description"]

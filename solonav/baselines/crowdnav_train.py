@@ -1,0 +1,408 @@
+"""CrowdNav's training of the value networks (CADRL, LSTM-RL, SARL): imitation learning from ORCA, then RL.
+
+Driven from the command line by ``solonav baselines train KIND`` (:mod:`solonav.cli.baselines`). As CrowdNav
+(Chen et al., "Crowd-Robot Interaction", ICRA 2019) trains them:
+
+- **Imitation learning** (:func:`collect_il_data`, :func:`fit_value_net`): ORCA-robot episodes (CrowdNav's IL
+  policy, safety space 0.15, the robot invisible to the humans), kept only if they end in success or collision
+  (as CrowdNav's explorer), each state's target the discounted return
+  ``sum_t gamma^((t - i) * dt * v_pref) * r_t``; fitted with MSE by SGD (lr 0.01, momentum 0.9, batch 100).
+  CADRL trains on one-human cases (CrowdNav's ``multiagent_training = False``), LSTM-RL and SARL on the crowd.
+- **RL** (:func:`train_rl`): CrowdNav's trainer: epsilon-greedy exploration (0.5 -> 0.1 over 4000 episodes),
+  replay memory, targets ``r + gamma^(dt * v_pref) * V_target(s')`` from a target network copied every 50
+  episodes.
+
+The rewards are CrowdNav's (:mod:`solonav.sim.crowdnav_reward`).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from solonav.baselines.crowdnav_rl import GAMMA, ValueNetworkPolicy, load_value_net, save_value_net
+from solonav.baselines.joint_state import joint_state
+from solonav.baselines.orca import ORCARobot
+from solonav.baselines.value_nets import JOINT_STATE_DIM, VALUE_NETWORKS, make_value_net
+from solonav.sim.crowdnav_reward import CROWDNAV_REWARD
+from solonav.sim.robot import RobotConfig
+from solonav.sim.scenarios import make_scene
+from solonav.sim.social import DISCOMFORT_DIST
+from solonav.sim.world import Event, World, WorldConfig
+from solonav.utils.validation import check_positive
+
+
+def step_reward(event: Event, min_gap: float, dt: float) -> float:
+    """CrowdNav's environment reward for one simulator step (timeout 0), as the value networks were trained."""
+    return CROWDNAV_REWARD.reward(event, min_gap, DISCOMFORT_DIST, dt)
+
+
+# --- imitation learning -----------------------------------------------------------------------------------------
+@dataclass
+class Transitions:
+    """Joint states ``(M, N, 13)`` with value targets ``(M,)``, plus episode outcomes."""
+
+    states: torch.Tensor
+    values: torch.Tensor
+    outcomes: dict[str, int] = field(default_factory=dict)
+    steps: int = 0
+
+
+def discounted_values(rewards: Sequence[float], dt: float, v_pref: float, gamma: float = GAMMA) -> np.ndarray:
+    """CrowdNav's IL targets: value of state i = sum over t >= i of ``gamma^((t - i) * dt * v_pref) * r_t``."""
+    values = np.zeros(len(rewards))
+    running = 0.0
+    discount = gamma ** (dt * v_pref)
+    for i in range(len(rewards) - 1, -1, -1):
+        running = rewards[i] + discount * running
+        values[i] = running
+    return values
+
+
+def il_world_config() -> WorldConfig:
+    """CrowdNav's IL setting: holonomic robot invisible to the humans (env.config defaults)."""
+    return WorldConfig(robot=RobotConfig(visible=False))
+
+
+def collect_il_data(n_episodes: int, scenario: str = "circle_crossing", split: str = "train", start: int = 0,
+                    config: WorldConfig | None = None, safety_space: float = 0.15, gamma: float = GAMMA,
+                    scenario_options: dict | None = None) -> Transitions:
+    """Run the ORCA robot on ``n_episodes`` cases and return CrowdNav's IL transitions (success/collision only)."""
+    world = World(config or il_world_config())
+    policy = ORCARobot(safety_space=safety_space)
+    states: list[torch.Tensor] = []
+    values: list[np.ndarray] = []
+    outcomes: dict[str, int] = {}
+    steps = 0
+    for index in range(start, start + n_episodes):
+        observation = world.reset(make_scene(scenario, split, index, **(scenario_options or {})))
+        policy.reset(world.episode_info())
+        episode_states, rewards = [], []
+        done, event = False, Event.NOTHING
+        while not done:
+            episode_states.append(joint_state(observation))
+            result = world.step(policy.act(observation))
+            event = result.event
+            rewards.append(step_reward(event, result.min_gap, world.time_step))
+            observation, done = result.observation, result.done
+        outcomes[event.value] = outcomes.get(event.value, 0) + 1
+        steps += len(rewards)
+        if event in (Event.SUCCESS, Event.COLLISION):
+            states.extend(episode_states)
+            values.append(discounted_values(rewards, world.time_step, world.robot_config.v_pref, gamma))
+    if not states:
+        return Transitions(torch.zeros(0, 1, JOINT_STATE_DIM), torch.zeros(0), outcomes, steps)
+    if len({tuple(state.shape) for state in states}) > 1:
+        raise ValueError("IL episodes must all have the same number of humans (states are stacked)")
+    return Transitions(torch.stack(states), torch.as_tensor(np.concatenate(values), dtype=torch.float32),
+                       outcomes, steps)
+
+
+def fit_value_net(net: nn.Module, states: torch.Tensor, values: torch.Tensor, epochs: int = 50,
+                  lr: float = 0.01, batch_size: int = 100, seed: int = 0) -> list[float]:
+    """Fit ``net`` to ``values`` with MSE by SGD with momentum 0.9 (CrowdNav's trainer); per-epoch mean losses."""
+    generator = torch.Generator().manual_seed(seed)
+    optimizer = torch.optim.SGD(net.parameters(), lr=lr, momentum=0.9)
+    criterion = nn.MSELoss()
+    losses = []
+    net.train()
+    for _ in range(epochs):
+        order = torch.randperm(len(states), generator=generator)
+        total, count = 0.0, 0
+        for start in range(0, len(states), batch_size):
+            idx = order[start:start + batch_size]
+            optimizer.zero_grad()
+            loss = criterion(net(states[idx]).squeeze(1), values[idx])
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(idx)
+            count += len(idx)
+        losses.append(total / max(count, 1))
+    net.eval()
+    return losses
+
+
+# --- reinforcement learning -------------------------------------------------------------------------------------
+class ReplayMemory:
+    """CrowdNav's replay memory of ``(joint state, value target)`` pairs, as preallocated tensors (a ring buffer).
+
+    Every state must have the same number of humans (the first push fixes the shape); the oldest pairs are
+    overwritten once ``capacity`` is reached.
+    """
+
+    def __init__(self, capacity: int = 100_000) -> None:
+        self.capacity = int(check_positive("capacity", capacity))
+        self.states: torch.Tensor | None = None
+        self.values = torch.zeros(capacity)
+        self.size = 0
+        self.position = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def push(self, states: torch.Tensor, values: torch.Tensor) -> None:
+        """Append ``states`` ``(M, N, 13)`` with their targets ``(M,)``."""
+        if self.states is None:
+            self.states = torch.zeros(self.capacity, *states.shape[1:])
+        elif states.shape[1:] != self.states.shape[1:]:
+            raise ValueError(f"replay memory holds states of shape {tuple(self.states.shape[1:])}, "
+                             f"got {tuple(states.shape[1:])}")
+        for start in range(0, len(states), self.capacity):
+            chunk_s, chunk_v = states[start:start + self.capacity], values[start:start + self.capacity]
+            idx = (self.position + torch.arange(len(chunk_s))) % self.capacity
+            self.states[idx] = chunk_s
+            self.values[idx] = chunk_v
+            self.position = int((self.position + len(chunk_s)) % self.capacity)
+            self.size = min(self.size + len(chunk_s), self.capacity)
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """A uniform random batch (with replacement)."""
+        if self.states is None or self.size == 0:
+            raise ValueError("cannot sample from an empty replay memory")
+        idx = torch.randint(self.size, (batch_size,), generator=generator)
+        return self.states[idx], self.values[idx]
+
+
+@dataclass(frozen=True)
+class RLConfig:
+    """CrowdNav's ``train.config`` RL settings (its defaults, but the episode count, which is ours to choose)."""
+
+    episodes: int = 10_000
+    lr: float = 0.001
+    train_batches: int = 100
+    batch_size: int = 100
+    capacity: int = 100_000
+    target_update_interval: int = 50
+    epsilon_start: float = 0.5
+    epsilon_end: float = 0.1
+    epsilon_decay: float = 4000
+    evaluation_interval: int = 1000
+    validation_cases: int = 100
+
+
+def run_value_episode(world: World, policy: ValueNetworkPolicy, scene, gamma: float = GAMMA,
+                      ) -> tuple[list[torch.Tensor], list[float], Event, float]:
+    """One episode of ``policy``: the joint states it saw (and the last), CrowdNav rewards, the end event, time."""
+    policy.bind_world(world)
+    observation = world.reset(scene)
+    policy.reset(world.episode_info())
+    states, rewards = [], []
+    done, event = False, Event.NOTHING
+    while not done:
+        command = policy.act(observation)
+        states.append(policy.last_state)
+        result = world.step(command)
+        event = result.event
+        rewards.append(step_reward(event, result.min_gap, world.time_step))
+        observation, done = result.observation, result.done
+    states.append(joint_state(observation))
+    return states, rewards, event, world.time
+
+
+def validate(policy: ValueNetworkPolicy, n_cases: int = 100, scenario: str = "circle_crossing",
+             config: WorldConfig | None = None, scenario_options: dict | None = None) -> dict:
+    """Greedy episodes on the first ``n_cases`` validation cases: success/collision/timeout rates, mean time."""
+    world = World(config or il_world_config())
+    epsilon, policy.epsilon = policy.epsilon, 0.0
+    counts = {"success": 0, "collision": 0, "timeout": 0}
+    times = []
+    for index in range(n_cases):
+        _, _, event, seconds = run_value_episode(world, policy, make_scene(scenario, "val", index,
+                                                                           **(scenario_options or {})))
+        key = event.value if event.value in counts else "timeout"
+        counts[key] += 1
+        if event is Event.SUCCESS:
+            times.append(seconds)
+    policy.epsilon = epsilon
+    return {**{k: v / n_cases for k, v in counts.items()}, "time": float(np.mean(times)) if times else None,
+            "cases": n_cases}
+
+
+def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle_crossing",
+             config: WorldConfig | None = None, start: int = 0, gamma: float = GAMMA,
+             memory: ReplayMemory | None = None, seed: int = 0, scenario_options: dict | None = None,
+             lookahead: str = "oracle", progress: Callable[[int, dict], None] | None = None) -> dict:
+    """CrowdNav's RL phase on our simulator: epsilon-greedy episodes into replay, target-network TD updates.
+
+    ``memory`` may hold the IL pairs, as CrowdNav keeps them. Each episode runs train case ``start + episode``
+    (stored only if it ends in success or collision, CrowdNav's rule), then ``rl.train_batches`` SGD steps
+    (momentum 0.9) on the replay memory; the target network is copied every ``rl.target_update_interval``
+    episodes. Every ``rl.evaluation_interval`` episodes (and at the end) the greedy policy runs the validation
+    cases (also once before the first episode); the weights with the best validation result (success, then
+    time) are kept in the record's ``best_state``, that evaluation in ``kept``. For CADRL pass
+    ``scenario_options=training_scenario_options("cadrl")`` (one human).
+    """
+    rl = rl or RLConfig()
+    world = World(config or il_world_config())
+    target = copy.deepcopy(net).eval()
+    policy = ValueNetworkPolicy(net, seed=seed, lookahead=lookahead)
+    optimizer = torch.optim.SGD(net.parameters(), lr=rl.lr, momentum=0.9)
+    criterion = nn.MSELoss()
+    memory = memory if memory is not None else ReplayMemory(rl.capacity)
+    generator = torch.Generator().manual_seed(seed)
+    discount = gamma ** (world.time_step * world.robot_config.v_pref)
+    outcomes: dict[str, int] = {}
+    losses: list[float] = []
+    evaluations: list[dict] = []
+    best: tuple | None = None
+    kept: dict | None = None
+    best_state = copy.deepcopy(net.state_dict())
+    t0 = time.perf_counter()
+
+    def evaluate(episode: int) -> None:
+        nonlocal best, best_state, kept
+        result = {"episode": episode, "seconds": round(time.perf_counter() - t0, 1),
+                  **validate(policy, rl.validation_cases, scenario, config, scenario_options)}
+        evaluations.append(result)
+        score = (result["success"], -(result["time"] or math.inf))
+        if best is None or score > best:
+            best, kept = score, result
+            best_state = copy.deepcopy(net.state_dict())
+            result["best"] = True
+        if progress is not None:
+            progress(episode, result)
+
+    if rl.validation_cases:
+        evaluate(0)  # the starting (IL) weights, as CrowdNav validates before RL
+    for episode in range(rl.episodes):
+        policy.epsilon = (rl.epsilon_end if episode >= rl.epsilon_decay else
+                          rl.epsilon_start + (rl.epsilon_end - rl.epsilon_start) / rl.epsilon_decay * episode)
+        net.eval()
+        scene = make_scene(scenario, "train", start + episode, **(scenario_options or {}))
+        states, rewards, event, _ = run_value_episode(world, policy, scene, gamma)
+        outcomes[event.value] = outcomes.get(event.value, 0) + 1
+        if event in (Event.SUCCESS, Event.COLLISION):
+            with torch.no_grad():
+                next_values = target(torch.stack(states[1:])).squeeze(1)
+            targets = torch.as_tensor(rewards, dtype=torch.float32) + discount * next_values
+            targets[-1] = rewards[-1]
+            memory.push(torch.stack(states[:-1]), targets)
+        if len(memory) >= rl.batch_size:
+            net.train()
+            total = 0.0
+            for _ in range(rl.train_batches):
+                batch_states, batch_values = memory.sample(rl.batch_size, generator)
+                optimizer.zero_grad()
+                loss = criterion(net(batch_states).squeeze(1), batch_values)
+                loss.backward()
+                optimizer.step()
+                total += loss.item()
+            losses.append(total / rl.train_batches)
+            net.eval()
+        if (episode + 1) % rl.target_update_interval == 0:
+            target.load_state_dict(net.state_dict())
+        if rl.validation_cases and ((episode + 1) % rl.evaluation_interval == 0 or episode + 1 == rl.episodes):
+            evaluate(episode + 1)
+    return {"episodes": rl.episodes, "outcomes": outcomes, "losses": losses,
+            "seconds": time.perf_counter() - t0, "memory": len(memory), "evaluations": evaluations,
+            "kept": kept, "best_state": best_state}
+
+
+def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, seed: int, scenario_options: dict,
+              lookahead: str, say: Callable[[str], None]) -> dict:
+    """One RL phase of :func:`train_baseline` or :func:`continue_training`: run it, keep the best weights in
+    ``net``, and return the phase's record (losses averaged per 100 episodes)."""
+    def progress(episode: int, result: dict) -> None:
+        say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
+            f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
+
+    run = train_rl(net, rl, start=start, memory=memory, seed=seed, scenario_options=scenario_options,
+                   lookahead=lookahead, progress=progress)
+    net.load_state_dict(run.pop("best_state"))
+    losses = run.pop("losses")
+    return {**run, "config": rl.__dict__, "lookahead": lookahead, "cases": [start, start + rl.episodes],
+            "losses_every_100": [round(float(np.mean(losses[i:i + 100])), 6) for i in range(0, len(losses), 100)]}
+
+
+def training_scenario_options(kind: str) -> dict:
+    """Scenario options for training ``kind``: one human where the network's registration says it is not trained
+    on the crowd (CADRL: CrowdNav's ``multiagent_training = False``)."""
+    return {} if VALUE_NETWORKS.info(kind)["multiagent_training"] else {"human_num": 1}
+
+
+def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 3000, il_epochs: int = 50,
+                   il_lr: float = 0.01, rl: RLConfig | None = RLConfig(), lookahead: str = "oracle",
+                   seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
+                   ) -> tuple[nn.Module, dict, ReplayMemory]:
+    """CrowdNav's whole training of a ``kind`` network: IL from ORCA episodes, then RL (``rl=None``: IL only).
+
+    IL runs train cases ``0 .. il_episodes - 1``, RL the cases after them, so no case is seen twice. CADRL's cases
+    have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five; the robot is
+    holonomic and invisible (CrowdNav's ``env.config``). The saved weights are RL's best on validation (success
+    rate, then time, every ``rl.evaluation_interval`` episodes), the record says which. ``command``, the command
+    line that ran this (``solonav baselines train ...``), is kept in the record.
+    """
+    say = log or (lambda message: None)
+    torch.manual_seed(seed)
+    net = make_value_net(kind)
+    options = training_scenario_options(kind)
+    t0 = time.perf_counter()
+    data = collect_il_data(il_episodes, scenario_options=options)
+    collect_seconds = time.perf_counter() - t0
+    say(f"IL data: {len(data.states)} transitions from {il_episodes} ORCA episodes {data.outcomes} "
+        f"({collect_seconds:.0f} s)")
+    t1 = time.perf_counter()
+    losses = fit_value_net(net, data.states, data.values, epochs=il_epochs, lr=il_lr, seed=seed)
+    fit_seconds = time.perf_counter() - t1
+    say(f"IL fit: {il_epochs} epochs, MSE {losses[0]:.4f} -> {losses[-1]:.4f} ({fit_seconds:.0f} s)")
+    record: dict = {
+        "kind": kind, "seed": seed, "scenario": "circle_crossing", "scenario_options": options,
+        "world": "holonomic robot, invisible to the humans, ORCA humans (CrowdNav env.config)",
+        "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
+        "imitation_learning": {
+            "demonstrator": "orca (safety_space 0.15, robot invisible)", "split": "train",
+            "cases": [0, il_episodes], "epochs": il_epochs, "lr": il_lr, "transitions": len(data.states),
+            "outcomes": data.outcomes, "collect_seconds": round(collect_seconds, 2),
+            "fit_seconds": round(fit_seconds, 2), "losses": [round(loss, 6) for loss in losses]},
+    }
+    capacity = rl.capacity if rl is not None else RLConfig().capacity
+    memory = ReplayMemory(capacity)
+    if len(data.states):
+        memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
+    if rl is not None and rl.episodes > 0:
+        record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, options, lookahead, say)
+    if command is not None:
+        record["command"] = command
+    if out is not None:
+        save_value_net(net, out, record)
+    return net.eval(), record, memory
+
+
+def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig, lookahead: str = "oracle",
+                      seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
+                      ) -> tuple[nn.Module, dict]:
+    """More RL from saved weights, on the training cases after those the earlier phases used.
+
+    The replay memory starts empty (the earlier run's is not saved); the first validation scores the starting
+    weights, so the kept weights are never worse on validation than those given. The record is the earlier one
+    with this phase appended under ``continued``, and ``command`` (this run's command line) appended to its
+    ``command`` after `` && ``.
+    """
+    say = log or (lambda message: None)
+    weights = Path(weights)
+    record = json.loads(weights.with_suffix(".json").read_text())
+    kind = record["kind"]
+    phases = [record["reinforcement_learning"], *record.get("continued", [])]
+    start = int(phases[-1]["cases"][1])
+    torch.manual_seed(seed)
+    net = load_value_net(weights, kind)
+
+    phase = _rl_phase(net, rl, start, ReplayMemory(rl.capacity), seed, training_scenario_options(kind), lookahead,
+                      say)
+    phase["from_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
+    record.setdefault("continued", []).append(phase)
+    if command is not None:
+        record["command"] = f"{record['command']} && {command}" if record.get("command") else command
+    if out is not None:
+        save_value_net(net, out, {k: v for k, v in record.items() if k != "kind"})
+    return net.eval(), record

@@ -1,0 +1,79 @@
+"""``solonav baselines train``: CrowdNav's training of a value network (CADRL, LSTM-RL, SARL), IL from ORCA then RL
+(:mod:`solonav.baselines.crowdnav_train`). The only command line of the trainer."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``baselines`` and its ``train`` subcommand to ``subparsers`` (the main parser's ``add_subparsers()``)."""
+    baselines = subparsers.add_parser("baselines", help="CrowdNav's value-network baselines: train CADRL, LSTM-RL, "
+                                                        "SARL")
+    sub = baselines.add_subparsers(dest="baselines_command", required=True)
+    p = sub.add_parser("train", help="train a CrowdNav value network: IL from ORCA, then RL",
+                       description="Train a CrowdNav value network: imitation learning from ORCA episodes, then RL "
+                                   "(or, with --continue-from, more RL from saved weights). The weights (.pt) get a "
+                                   "JSON record beside them, with this command line.")
+    p.add_argument("kind", help="the value network: cadrl, lstm_rl or sarl (solonav.baselines.value_nets)")
+    p.add_argument("--il-episodes", type=int, default=3000)
+    p.add_argument("--il-epochs", type=int, default=50)
+    p.add_argument("--il-lr", type=float, default=0.01)
+    p.add_argument("--rl-episodes", type=int, default=10_000, help="0: imitation learning only")
+    p.add_argument("--epsilon-start", type=float, default=0.5)
+    p.add_argument("--epsilon-decay", type=float, default=4000)
+    p.add_argument("--continue-from", default=None, metavar="WEIGHTS",
+                   help="more RL from these weights (no IL); their record is extended")
+    p.add_argument("--evaluation-interval", type=int, default=1000)
+    p.add_argument("--validation-cases", type=int, default=100, help="validation cases per evaluation")
+    p.add_argument("--lookahead", default="oracle",
+                   help="how RL's lookahead moves the humans: cv (constant velocity) or oracle (the simulator; "
+                        "CrowdNav trained with it)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
+    p.set_defaults(func=cmd_train, command_parser=p)
+    return baselines
+
+
+def command_line(parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
+    """The command that reproduces ``args``: ``parser``'s program with every argument written out (defaults too,
+    so the record does not depend on later defaults; options left unset are left out)."""
+    words = shlex.split(parser.prog)
+    for action in parser._actions:  # noqa: SLF001 - argparse has no public list of its arguments
+        value = getattr(args, action.dest, None)
+        if isinstance(action, argparse._HelpAction) or value is None:  # noqa: SLF001
+            continue
+        text = str(int(value)) if isinstance(value, float) and value.is_integer() else str(value)
+        words += [text] if not action.option_strings else [action.option_strings[-1], text]
+    return shlex.join(words)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """``solonav baselines train``: train (or continue training) one value network and print its summary."""
+    import torch
+
+    from solonav.baselines.crowdnav_rl import LOOKAHEADS
+    from solonav.baselines.crowdnav_train import RLConfig, continue_training, train_baseline
+    from solonav.baselines.value_nets import VALUE_NETWORKS
+    from solonav.utils.validation import check_in
+
+    VALUE_NETWORKS.info(args.kind)  # an unknown kind or lookahead is refused by name before any work
+    check_in("--lookahead", args.lookahead, LOOKAHEADS)
+    torch.set_num_threads(args.threads)
+    rl = RLConfig(episodes=args.rl_episodes, epsilon_start=args.epsilon_start, epsilon_decay=args.epsilon_decay,
+                  evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases)
+    command = command_line(args.command_parser, args)
+    log = lambda m: print(m, flush=True)  # noqa: E731
+    if args.continue_from:
+        _, record = continue_training(args.continue_from, args.out, rl, args.lookahead, args.seed, log, command)
+        print(json.dumps({"command": record["command"], "kept": record["continued"][-1]["kept"]}, indent=2))
+        return 0
+    _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
+                                  args.lookahead, args.seed, log=log, command=command)
+    summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}
+    summary["kept"] = record.get("reinforcement_learning", {}).get("kept")
+    print(json.dumps(summary, indent=2, sort_keys=True))
+    return 0
