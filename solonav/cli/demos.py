@@ -16,6 +16,7 @@ CASE_SPLITS = ("train", "val", "test")
 
 
 def _add_world_args(p: argparse.ArgumentParser) -> None:
+    from solonav.sim.humans import HUMAN_POLICIES
     from solonav.sim.scenarios import SCENARIOS
 
     p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
@@ -25,7 +26,7 @@ def _add_world_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--invisible", action="store_true",
                    help="the people do not see the robot (then they never react to it: no disturbance signal)")
     p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
-    p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
+    p.add_argument("--human-policy", choices=sorted(HUMAN_POLICIES), default=None)
     p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
     p.add_argument("--time-limit", type=float, default=None,
                    help="episode time limit (s); default CrowdNav's 25 s, longer for long crossings (the hall)")

@@ -55,6 +55,7 @@ def _picture(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     """Add the ``ros`` command group to the ``solonav`` parser."""
     from solonav.cli.common import SPLITS, point
+    from solonav.sim.humans import HUMAN_POLICIES
     from solonav.sim.scenarios import SCENARIOS
 
     ros = sub.add_parser("ros", help="ROS 1 nodes: the SoLo planner, the simulator, the global planner, a map server")
@@ -71,7 +72,7 @@ def register(sub) -> None:
     p.add_argument("--humans", type=int, default=None)
     p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
     p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
-    p.add_argument("--human-policy", choices=("orca", "social_force"), default=None)
+    p.add_argument("--human-policy", choices=sorted(HUMAN_POLICIES), default=None)
     p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
     p.add_argument("--time-limit", type=float, default=None)
     p.add_argument("--map", default=None,
