@@ -43,7 +43,7 @@ from dataclasses import dataclass  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from solonav.demos.samples import DemoSample  # noqa: E402
+from solonav.irl.config import TrainConfig  # noqa: E402
 from solonav.irl.medirl import (  # noqa: E402
     SampleBatch,
     discounted_returns,
@@ -52,7 +52,7 @@ from solonav.irl.medirl import (  # noqa: E402
     ranking_loss,
 )
 from solonav.irl.reward_net import RewardNet, RewardNetConfig  # noqa: E402
-from solonav.irl.train import TrainConfig  # noqa: E402
+from solonav.irl.samples import DemoSample  # noqa: E402
 from solonav.mdp import GridMDP, expected_svf, soft_value_iteration  # noqa: E402
 
 try:

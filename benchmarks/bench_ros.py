@@ -48,8 +48,8 @@ def grid_model(path: Path, rows: int, resolution: float) -> Path:
     import torch
 
     from solonav.features import FeatureStack, LocalGrid
+    from solonav.irl.model import save_reward_model
     from solonav.irl.reward_net import RewardNet, RewardNetConfig
-    from solonav.irl.train import save_reward_model
 
     torch.manual_seed(0)
     spec = FeatureStack(LocalGrid(rows, rows, resolution)).spec

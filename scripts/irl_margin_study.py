@@ -44,12 +44,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from solonav.demos.samples import load_samples
-from solonav.eval.ranking import compare_reward_models
 from solonav.features import FeatureStack, LocalGrid
+from solonav.irl.config import TrainConfig
 from solonav.irl.medirl import SampleBatch, discounted_returns, distinct_pairs, pair_accuracy
+from solonav.irl.ranking import compare_reward_models
+from solonav.irl.samples import load_samples
 from solonav.irl.svcr import SVCRConfig
-from solonav.irl.train import TrainConfig, train
+from solonav.irl.train import train
 from solonav.sim.recording import DemoDataset
 from solonav.utils.io import atomic_write_text
 

@@ -163,8 +163,8 @@ def test_every_command_gives_a_scenario_its_world_unless_told_otherwise(tmp_path
 
 def test_cli_choices_match_the_library_constants():
     """The parser lists some choices literally (so --help needs no torch); they must not drift from the code."""
-    from solonav.eval.sweep import HIGHER_IS_BETTER
     from solonav.irl.medirl import PAIRINGS, RANKING_GRADIENTS
+    from solonav.irl.sweep import HIGHER_IS_BETTER
 
     def choices(command: str, option: str) -> tuple:
         from solonav.cli.main import build_parser

@@ -115,9 +115,8 @@ def _hidden(text: str) -> tuple[int, ...]:
 def cmd_train(args: argparse.Namespace) -> int:
     import torch
 
-    from solonav.demos.samples import load_samples
-    from solonav.irl.train import TrainConfig, data_digest, train
-    from solonav.sim.recording import DemoDataset
+    from solonav.irl.config import TrainConfig
+    from solonav.irl.fit import train_on_dataset
     from solonav.utils.io import nan_to_null
 
     torch.set_num_threads(1)
@@ -125,22 +124,17 @@ def cmd_train(args: argparse.Namespace) -> int:
                          ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
                          context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
                          ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every)
-    dataset = DemoDataset.open(args.data)
-    stack = _stack(args.rows, args.cols or args.rows, args.resolution)
-    samples = load_samples(dataset, stack, splits=("train", "val"), label=args.label.replace("-", "_"))
-    for problem in dataset.problems:
-        print(f"warning: skipped {problem}", file=sys.stderr)
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
-    result = train(samples["train"], samples["val"], stack.spec, config, args.out,
-                   data_digest=data_digest(dataset.digest(), stack.spec, args.label),
-                   command=command, resume=args.resume, progress=not args.quiet and sys.stderr.isatty(),
-                   tensorboard=args.tensorboard)
+    result = train_on_dataset(args.data, _stack(args.rows, args.cols or args.rows, args.resolution), config,
+                              args.out, label=args.label, command=command, resume=args.resume,
+                              progress=not args.quiet and sys.stderr.isatty(), tensorboard=args.tensorboard,
+                              warn=lambda message: print(f"warning: {message}", file=sys.stderr))
     print(json.dumps(nan_to_null({"model": args.out, "ranking": config.ranking, **result.metrics}), indent=2))
     return 0
 
 
 def cmd_eval_irl(args: argparse.Namespace) -> int:
-    from solonav.eval.ranking import SPLITS, compare_ranked, format_interval, load_for_ranking, ranking_metrics
+    from solonav.irl.ranking import SPLITS, compare_ranked, format_interval, load_for_ranking, ranking_metrics
     from solonav.utils.io import nan_to_null
 
     splits = SPLITS if args.split == "all" else (args.split,)
@@ -170,10 +164,16 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(nan_to_null(out), indent=2))
         return 0
+    _print_eval(args, out, boot, mine, format_interval)
+    return 0
+
+
+def _print_eval(args: argparse.Namespace, out: dict, boot: dict, mine: dict, format_interval) -> None:
+    """``solonav eval-irl``'s table: the figures, the demonstrators, each model's accuracy and the differences."""
     for key, value in out.items():
         if not isinstance(value, dict | list):
             print(f"{key:<28} {value}")
-    rate = {"svcr": "mean SVCR", "robot_caused": "caused/m", "operator": "quality"}[label]
+    rate = {"svcr": "mean SVCR", "robot_caused": "caused/m", "operator": "quality"}[out["label"]]
     print(f"{'demonstrator':<14} {'samples':>8} {rate:>10} {'value difference / spread':>26}")
     for name, figures in out["demonstrators"].items():
         print(f"{name:<14} {figures['samples']:>8} {figures['mean_svcr']:>10.3f} "
@@ -195,11 +195,11 @@ def cmd_eval_irl(args: argparse.Namespace) -> int:
         share = figures["share_positive"]
         print(f"  {name}: {100 * figures['value']:+.1f} points {format_interval(figures['ci'], '+')}"
               + ("" if share != share else f", positive in {100 * share:.2f} % of resamples"))
-    return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from solonav.eval.sweep import ClosedLoop, parse_grid, run_sweep
+    from solonav.eval.closed_loop import ClosedLoop
+    from solonav.irl.sweep import parse_grid, run_sweep
 
     grid = parse_grid(args.grid)
     if args.closed_loop < 0:

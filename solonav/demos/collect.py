@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from solonav.demos.demonstrators import make_demonstrator
-from solonav.demos.samples import episode_case, time_step
+from solonav.irl.samples import episode_case, time_step
 from solonav.irl.svcr import SVCRConfig, sudden_by_frame
 from solonav.sim.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_range, make_scene

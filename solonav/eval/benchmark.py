@@ -406,11 +406,11 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     The demonstrations are recorded afresh on CrowdNav *test* cases (seeds 1000+, never used in training), every
     scripted demonstrator on the first ``demo_cases`` of them, robot visible; accuracy is over all their distinct
     sample pairs, with 95 % intervals (and the T-DIRL - DIRL margin's) from a paired bootstrap over the cases
-    (:func:`solonav.eval.ranking.compare_reward_models`). The planners' SVCR is their closed-loop SVCR on circle
+    (:func:`solonav.irl.ranking.compare_reward_models`). The planners' SVCR is their closed-loop SVCR on circle
     crossing, robot visible (Table II). Returns {"methods": rows, "margin": difference}.
     """
     from solonav.demos.collect import collect
-    from solonav.eval.ranking import SPLITS, compare_ranked, dataset_svcr, load_for_ranking, ranking_metrics
+    from solonav.irl.ranking import SPLITS, compare_ranked, dataset_svcr, load_for_ranking, ranking_metrics
     from solonav.sim.recording import DemoDataset
 
     demos = out / "demos"
@@ -483,7 +483,7 @@ def _pct(value) -> str:
 
 
 def _pct_interval(interval, sign: str = "") -> str:
-    from solonav.eval.ranking import format_interval
+    from solonav.irl.ranking import format_interval
 
     return "-" if interval is None else format_interval(interval, sign)
 

@@ -26,8 +26,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from solonav.features.grid import LocalGrid, grid_segments
-from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_by_frame
+from solonav.irl.svcr import episode_sudden_changes
 from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
 from solonav.sim.world import Event, Trajectory
 
@@ -62,19 +61,6 @@ def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarra
     inside = gap < d_social
     entries = inside[0].astype(int) + (inside[1:] & ~inside[:-1]).sum(axis=0)
     return int(entries.sum())
-
-
-def episode_sudden_changes(traj: Trajectory, robot_goal: np.ndarray, grid: LocalGrid | None = None,
-                           config: SVCRConfig | None = None) -> int:
-    """People's sudden velocity changes inside the robot's successive local grids (see the module docstring)."""
-    if traj.human_pos.shape[1] == 0 or len(traj.times) < 3:
-        return 0
-    grid = grid or LocalGrid()
-    dt = float(traj.times[1] - traj.times[0])
-    # Frame 0 is at rest: the velocities start at frame 1, as the demonstrations' samples count them.
-    sudden = sudden_by_frame(traj.human_pos, traj.human_vel, traj.human_goal, dt, config)
-    segments = grid_segments(grid, traj.robot_pos, robot_goal)
-    return int(segment_sudden_counts(grid, segments, traj.human_pos, sudden).sum())
 
 
 def episode_metrics(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,

@@ -19,7 +19,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from solonav.mdp import GridMDP, soft_value_iteration
+from solonav.mdp import GridMDP
+from solonav.mdp.maxent import soft_log_partition, soft_visitation
 from solonav.utils.validation import ConfigError, check_in
 
 
@@ -58,28 +59,10 @@ def expected_svf_per_horizon(mdp: GridMDP, reward: torch.Tensor, starts: torch.T
                              successors: torch.Tensor | None = None) -> torch.Tensor:
     """E[mu] [B, S] for maps [B, H, W], each from its start cell over its own number of moves (float64, no grad).
 
-    One soft value iteration with the longest horizon serves all: a finite-horizon policy depends only on the time
-    to go, so a sample with horizon T uses the last T steps of the longest solve.
+    One solve with the longest horizon serves all (a finite-horizon policy depends only on the moves to go), in the
+    exponential domain where that is exact (:func:`solonav.mdp.maxent.soft_visitation`).
     """
-    succ = mdp.successors_torch() if successors is None else successors
-    t_max = int(horizons.max()) if len(horizons) else 0
-    batch = reward.shape[0]
-    with torch.no_grad():
-        policy = soft_value_iteration(mdp, reward.detach().double(), horizon=t_max, successors=succ)
-        pi = policy.log_pi.exp()  # [T, B, S, A]
-        dist = torch.zeros(batch, mdp.n_states, dtype=torch.float64)
-        dist[torch.arange(batch), starts] = 1.0
-        total = dist.clone()
-        rows = torch.arange(batch)
-        flat_succ = succ.reshape(-1)
-        for k in range(t_max):
-            active = k < horizons
-            step = (t_max - horizons + k).clamp(0, max(t_max - 1, 0))
-            flow = (dist.unsqueeze(-1) * pi[step, rows]).reshape(batch, -1)
-            moved = torch.zeros_like(dist).index_add(1, flat_succ, flow)
-            dist = torch.where(active[:, None], moved, dist)
-            total = total + dist * active[:, None]
-    return total
+    return soft_visitation(mdp, reward, starts, horizons, successors=successors)
 
 
 def medirl_loss(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch,
@@ -177,7 +160,8 @@ def pair_accuracy(returns: np.ndarray, svcr: np.ndarray, pairs: np.ndarray) -> f
 
 
 def distinct_pairs(svcr: np.ndarray, *, min_gap: float = 1e-9) -> np.ndarray:
-    """All index pairs (i < j) whose SVCR differ, (K, 2)."""
+    """All index pairs (i < j) whose SVCR differ, (K, 2), materialised: quadratic memory, for small sets
+    (training and validation use :mod:`solonav.irl.pairs`, which never lists them)."""
     i, j = np.triu_indices(len(svcr), k=1)
     keep = np.abs(svcr[i] - svcr[j]) > min_gap
     return np.stack([i[keep], j[keep]], axis=1)
@@ -188,7 +172,8 @@ PAIRINGS = ("all", "case", "start")
 
 def pairing_scope(samples: list, pairing: str = "all") -> tuple[np.ndarray, bool]:
     """Which samples a pairing ranks and whether only pairs within one case count: the single definition of the
-    pairings, for training (:func:`ranking_pairs`) and evaluation (``solonav.eval.ranking``).
+    pairings, for training (:func:`ranking_pairs`, :func:`solonav.irl.pairs.ranking_pair_index`) and evaluation
+    (``solonav.irl.ranking``).
 
     "all": any two samples (the paper). "case": two samples of the same case (``DemoSample.case``: one scene,
     driven by several demonstrators). "start": the first segments of two demonstrations of the same case, which
@@ -196,6 +181,9 @@ def pairing_scope(samples: list, pairing: str = "all") -> tuple[np.ndarray, bool
     """
     if pairing not in PAIRINGS:
         raise ConfigError(f"pairing must be one of {list(PAIRINGS)}, got {pairing!r}")
+    if pairing != "all" and samples and not hasattr(samples[0], "case"):
+        raise ConfigError(f"pairing={pairing!r} pairs samples of one case: it needs DemoSamples (with case and "
+                          f"t_start), got {type(samples[0]).__name__}")
     if pairing == "start":
         return np.array([k for k, s in enumerate(samples) if s.t_start == 0], dtype=int), True
     return np.arange(len(samples)), pairing == "case"
@@ -203,7 +191,7 @@ def pairing_scope(samples: list, pairing: str = "all") -> tuple[np.ndarray, bool
 
 def ranking_pairs(samples: list, pairing: str = "all") -> np.ndarray:
     """The index pairs of ``samples`` that ``pairing`` ranks (:func:`pairing_scope`), (K, 2), all with different
-    SVCR."""
+    SVCR, materialised (:func:`solonav.irl.pairs.ranking_pair_index` is the same list, lazily)."""
     kept, within_case = pairing_scope(samples, pairing)
     pairs = kept[distinct_pairs(np.array([samples[k].svcr for k in kept], dtype=float))]
     if within_case and len(pairs):
@@ -214,20 +202,17 @@ def ranking_pairs(samples: list, pairing: str = "all") -> np.ndarray:
 
 def path_log_likelihoods(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch,
                          successors: torch.Tensor | None = None) -> torch.Tensor:
-    """log P(path) [B] of each sample's cell path under the max-ent policy with the sample's own horizon."""
+    """log P(path) [B] of each sample's cell path under the max-ent policy with the sample's own horizon (float64,
+    differentiable in the reward).
+
+    Summed over its moves, log pi telescopes: log P = R(path) - V_T(s_0) + sum_t log n_t, with R the undiscounted
+    return over every cell and n_t the number of actions leading from s_t to s_{t+1} (0 for a jump: -inf).
+    """
     succ = mdp.successors_torch() if successors is None else successors
-    horizons = batch.lengths - 1
-    t_max = int(horizons.max()) if len(horizons) else 0
-    policy = soft_value_iteration(mdp, reward.double(), horizon=t_max, successors=succ)
-    rows = torch.arange(len(batch))
-    total = torch.zeros(len(batch), dtype=torch.float64)
-    for k in range(t_max):
-        active = k < horizons
-        step = (t_max - horizons + k).clamp(0, max(t_max - 1, 0))
-        s = batch.paths[:, k].clamp(min=0)
-        s_next = batch.paths[:, k + 1].clamp(min=0)
-        match = succ[s] == s_next[:, None]
-        log_pi = policy.log_pi[step, rows, s]
-        step_ll = torch.logsumexp(log_pi.masked_fill(~match, -torch.inf), dim=-1)
-        total = total + torch.where(active, step_ll, torch.zeros_like(step_ll))
-    return total
+    flat = reward.reshape(len(batch), -1).double()
+    valid = batch.paths >= 0
+    cells = batch.paths.clamp(min=0)
+    returns = (flat.gather(1, cells) * valid).sum(-1)
+    moves = succ[cells[:, :-1]] == cells[:, 1:, None]  # [B, L - 1, A]
+    log_n = torch.where(valid[:, 1:], moves.sum(-1).double().log(), 0.0).sum(-1)
+    return returns + log_n - soft_log_partition(mdp, flat, batch.paths[:, 0], batch.lengths - 1, successors=succ)

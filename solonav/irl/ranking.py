@@ -39,12 +39,12 @@ class RankedModel:
 def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[str] = ("test",),
                      label: str = "svcr") -> RankedModel:
     """Load a reward model (refused if its grid or features differ from this code's) and the samples of a
-    dataset's ``splits`` cut on its grid, ranked by ``label`` (:func:`~solonav.demos.samples.load_samples`: the
+    dataset's ``splits`` cut on its grid, ranked by ``label`` (:func:`~solonav.irl.samples.load_samples`: the
     SVCR, the sudden changes the robot caused per metre, or the operator's quality over all the ``splits``)."""
-    from solonav.demos.samples import LABEL_CHOICES, load_samples, operator_labels
-    from solonav.features import FeatureStack, LocalGrid
+    from solonav.features import FeatureStack
     from solonav.features.stack import FeatureSpec
-    from solonav.irl.train import load_reward_model
+    from solonav.irl.model import load_reward_model
+    from solonav.irl.samples import LABEL_CHOICES, load_samples, operator_labels
     from solonav.sim.recording import DemoDataset
 
     check_in("label", label, LABEL_CHOICES)
@@ -52,9 +52,7 @@ def load_for_ranking(model_path: str | Path, data: str | Path, splits: Sequence[
         if split not in SPLITS:
             raise ConfigError(f"split must be one of {list(SPLITS)}, got {split!r}")
     net, record = load_reward_model(model_path)
-    spec = record["feature_spec"]
-    stack = FeatureStack(LocalGrid(spec["rows"], spec["cols"], spec["resolution"]))
-    stack.spec.check_compatible(FeatureSpec.from_dict(spec), what=f"model {model_path}")
+    stack = FeatureStack.from_spec(FeatureSpec.from_dict(record["feature_spec"]))  # the model's own layers
     dataset = DemoDataset.open(data)
     per_split = load_samples(dataset, stack, splits=tuple(splits), label="robot_caused" if label == "operator"
                              else label)
@@ -78,13 +76,12 @@ def ranking_metrics(model: RankedModel) -> dict:
     """
     import torch
 
-    from solonav.irl.medirl import SampleBatch, distinct_pairs, value_differences
-    from solonav.irl.train import _evaluate
+    from solonav.irl.medirl import SampleBatch, value_differences
+    from solonav.irl.train import evaluate
     from solonav.mdp import GridMDP
 
     batch = SampleBatch.from_samples(model.samples)
-    out = _evaluate(model.net, GridMDP(model.grid.rows, model.grid.cols), batch, distinct_pairs(batch.svcr.numpy()),
-                    model.return_gamma)
+    out = evaluate(model.net, GridMDP(model.grid.rows, model.grid.cols), batch, model.return_gamma)
     with torch.no_grad():
         reward = model.net(batch.features).double()
     evd = value_differences(reward, batch, model.return_gamma)
@@ -320,9 +317,9 @@ def compare_ranked(models: dict[str, RankedModel], *, cluster: str = "case", pai
 
 
 def dataset_svcr(data: str | Path, splits: Sequence[str] = SPLITS) -> dict:
-    """The demonstrations' SVCR measured like a planner's (:func:`solonav.eval.metrics.episode_sudden_changes`):
+    """The demonstrations' SVCR measured like a planner's (:func:`solonav.irl.svcr.episode_sudden_changes`):
     all sudden changes over all path length, with the episode count and the per-episode mean."""
-    from solonav.eval.metrics import episode_sudden_changes
+    from solonav.irl.svcr import episode_sudden_changes
     from solonav.sim.recording import DemoDataset
 
     dataset = DemoDataset.open(data)

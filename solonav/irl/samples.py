@@ -1,4 +1,5 @@
-"""Training samples cut from recorded episodes the way the paper does.
+"""Training samples: the minimal :class:`PathSample` (features, path, label) and :class:`DemoSample`, cut from
+recorded episodes the way the paper does.
 
 The robot enters a local grid (placed at its pose); the sample is the feature map at that moment, the cell path it
 then takes until it leaves that grid (or the episode ends), and that segment's SVCR. The next grid is placed where
@@ -21,18 +22,27 @@ from solonav.utils.validation import ConfigError, check_in
 
 
 @dataclass
-class DemoSample:
-    """One training sample: features [C, H, W] at grid entry, the cell path (row-major states) and its SVCR."""
+class PathSample:
+    """The minimal training sample: features [C, H, W], the demonstrated cell path (row-major states, each a move
+    of :class:`~solonav.mdp.GridMDP` from the one before) and its label ``svcr`` (lower is better; it ranks pairs
+    in T-MEDIRL; NaN: unlabelled, for plain MEDIRL)."""
 
     features: np.ndarray
     path: np.ndarray
-    svcr: float
-    sudden: int
-    length: float
-    episode_id: str
-    demonstrator: str
-    t_start: int
-    t_end: int
+    svcr: float = math.nan
+
+
+@dataclass
+class DemoSample(PathSample):
+    """A sample cut from a robot episode: a :class:`PathSample` whose label is the segment's SVCR, plus where it
+    came from (the sudden changes counted, the path length, the episode, demonstrator, frames and case)."""
+
+    sudden: int = 0
+    length: float = 0.0
+    episode_id: str = ""
+    demonstrator: str = ""
+    t_start: int = 0
+    t_end: int = 0
     case: str = ""  # the scene the episode was played in (scenario, CrowdNav split, index): shared by demonstrators
 
 

@@ -23,11 +23,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from solonav.features.grid import GridSegment, LocalGrid
+from solonav.features.grid import GridSegment, LocalGrid, grid_segments
 from solonav.utils.validation import check_positive
+
+if TYPE_CHECKING:
+    from solonav.sim.recording import EpisodeRecord
+    from solonav.sim.world import Trajectory
 
 
 @dataclass(frozen=True)
@@ -102,3 +107,19 @@ def segment_sudden_counts(grid: LocalGrid, segments: list[GridSegment], human_po
         cells = grid.world_to_cell(human_pos[steps], segment.pose)
         counts[k] = int((sudden[steps] & grid.inside(cells)).sum())
     return counts
+
+
+def episode_sudden_changes(traj: Trajectory | EpisodeRecord, robot_goal: np.ndarray, grid: LocalGrid | None = None,
+                           config: SVCRConfig | None = None) -> int:
+    """People's sudden velocity changes inside the robot's successive local grids (the default 3 x 3 grid of 1 m
+    cells facing the goal), over a whole episode: the way the demonstrations are cut, so a planner's closed-loop
+    SVCR (``solonav.eval.metrics``) and the demonstrations' SVCR are measured alike. ``traj``: anything with
+    ``times``, ``robot_pos``, ``human_pos``, ``human_vel`` and ``human_goal`` (a Trajectory, an EpisodeRecord)."""
+    if traj.human_pos.shape[1] == 0 or len(traj.times) < 3:
+        return 0
+    grid = grid or LocalGrid()
+    dt = float(traj.times[1] - traj.times[0])
+    # Frame 0 is at rest: the velocities start at frame 1, as the demonstrations' samples count them.
+    sudden = sudden_by_frame(traj.human_pos, traj.human_vel, traj.human_goal, dt, config)
+    segments = grid_segments(grid, traj.robot_pos, robot_goal)
+    return int(segment_sudden_counts(grid, segments, traj.human_pos, sudden).sum())

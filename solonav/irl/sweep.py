@@ -18,12 +18,12 @@ import itertools
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 from solonav.utils.distributed import connect_ray
 from solonav.utils.io import atomic_write_text
-from solonav.utils.validation import ConfigError, check_in
+from solonav.utils.validation import ConfigError
 from solonav.utils.workers import worker_pool
 
 
@@ -42,44 +42,17 @@ SWEEPABLE: dict[str, type | object] = {"ranking_weight": float, "rows": int, "co
 
 
 RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")
-# With closed_loop: the SoLo planner with the trial's model on the first validation cases of a scenario.
+# With closed_loop: a scorer's figures, e.g. the SoLo planner with the trial's model on validation cases.
 CLOSED_LOOP_KEYS = ("cl_success", "cl_time", "cl_svcr", "cl_invasion")
-_CLOSED_LOOP_METRICS = {"cl_success": "success_rate", "cl_time": "nav_time", "cl_svcr": "svcr",
-                        "cl_invasion": "invasion_rate"}
 HIGHER_IS_BETTER = {"val_accuracy": True, "val_nll": False, "cl_success": True, "cl_time": False, "cl_svcr": False,
                     "cl_invasion": False}
 
 
-@dataclass(frozen=True)
-class ClosedLoop:
-    """Score each trial's model by planning with it: ``episodes`` validation cases of ``scenario`` (robot visible,
-    as the demonstrations are recorded), in the trial's own process."""
+class TrialScorer(Protocol):
+    """Scores a trial's model beyond the validation pairs (e.g. :class:`solonav.eval.closed_loop.ClosedLoop`:
+    planning with it); picklable, since trials run in worker processes. Returns the ``cl_*`` columns."""
 
-    episodes: int
-    scenario: str = "circle_crossing"
-
-    def __post_init__(self) -> None:
-        from solonav.sim.scenarios import SCENARIOS, _load_extra_scenarios
-
-        if not isinstance(self.episodes, int) or self.episodes < 1:
-            raise ConfigError(f"closed_loop.episodes must be a positive integer, got {self.episodes!r}")
-        _load_extra_scenarios()
-        check_in("closed_loop.scenario", self.scenario, sorted(SCENARIOS))
-
-    def score(self, model: str | Path) -> dict:
-        import dataclasses
-
-        from solonav.eval.metrics import aggregate
-        from solonav.eval.runner import EpisodeSpec, run_episodes
-        from solonav.policies import policy_factory
-        from solonav.sim.world import scenario_world_config
-
-        config = scenario_world_config(self.scenario)  # the world `solonav demos collect` records in
-        config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=True))
-        specs = [EpisodeSpec(self.scenario, "val", i) for i in range(self.episodes)]
-        summary = aggregate([r.metrics for r in run_episodes(policy_factory("solo", model=str(model)), specs, config,
-                                                             workers=1)])
-        return {key: summary[name] for key, name in _CLOSED_LOOP_METRICS.items()}
+    def score(self, model: str | Path) -> dict: ...
 
 
 def parse_grid(items: Sequence[str]) -> dict[str, list]:
@@ -109,15 +82,14 @@ def trial_name(params: Mapping) -> str:
 
 
 def run_trial(params: dict, data: str, out: str, base: Mapping | None = None,
-              closed_loop: ClosedLoop | None = None) -> dict:
+              closed_loop: TrialScorer | None = None) -> dict:
     """Train one model with ``base`` settings overridden by ``params``; its validation metrics and model path
     (and, with ``closed_loop``, how the planner does with it)."""
     import torch
 
-    from solonav.demos.samples import load_samples
     from solonav.features import FeatureStack, LocalGrid
-    from solonav.irl.train import TrainConfig, data_digest, train
-    from solonav.sim.recording import DemoDataset
+    from solonav.irl.config import TrainConfig
+    from solonav.irl.fit import train_on_dataset
 
     torch.set_num_threads(1)
     settings = {"rows": 3, "resolution": 1.0, **(base or {}), **params}
@@ -126,17 +98,11 @@ def run_trial(params: dict, data: str, out: str, base: Mapping | None = None,
     resolution = float(settings.pop("resolution"))
     if "pairs" in settings:
         settings["pairs_per_step"] = int(settings.pop("pairs"))
-    label = str(settings.pop("label", "svcr")).replace("-", "_")
-    stack = FeatureStack(LocalGrid(rows, cols, resolution))
-    dataset = DemoDataset.open(data)
-    samples = load_samples(dataset, stack, splits=("train", "val"), label=label)
-    if not samples["val"]:
-        raise ConfigError(f"{data} has no validation samples to score a sweep on")
+    label = str(settings.pop("label", "svcr"))
     config = TrainConfig(**settings)
     path = Path(out) / "trials" / f"{trial_name(params)}.pt"
-    result = train(samples["train"], samples["val"], stack.spec, config, path,
-                   data_digest=data_digest(dataset.digest(), stack.spec, label),
-                   command=f"solonav sweep (trial {trial_name(params)})", progress=False)
+    result = train_on_dataset(data, FeatureStack(LocalGrid(rows, cols, resolution)), config, path, label=label,
+                              command=f"solonav sweep (trial {trial_name(params)})", need_validation=True)
     metrics = result.metrics
     row = {**params, "val_accuracy": metrics["val_ranking_accuracy"], "val_nll": metrics["val_nll_per_move"],
            "val_pairs": metrics["val_pairs"], "seconds": round(metrics["train_seconds_this_run"], 2),
@@ -151,7 +117,7 @@ def _trial_star(args: tuple) -> dict:
 
 
 def run_sweep(data: str | Path, out: str | Path, grid: Mapping[str, Sequence], *, base: Mapping | None = None,
-              ray_address: str | None = None, workers: int | None = None, closed_loop: ClosedLoop | None = None,
+              ray_address: str | None = None, workers: int | None = None, closed_loop: TrialScorer | None = None,
               sort_by: str = "val_accuracy", log: Callable[[str], None] = print) -> list[dict]:
     """Every combination of ``grid``; results sorted best first by ``sort_by`` (validation accuracy by default;
     with ``closed_loop`` also a closed-loop figure), written to ``out``."""
@@ -182,7 +148,7 @@ def run_sweep(data: str | Path, out: str | Path, grid: Mapping[str, Sequence], *
 
 
 def _ray_sweep(combos: list[dict], data: str, out: str, base: Mapping | None, address: str,
-               closed_loop: ClosedLoop | None = None) -> list[dict]:
+               closed_loop: TrialScorer | None = None) -> list[dict]:
     connect_ray(address, tune=True)
     from ray import tune
 

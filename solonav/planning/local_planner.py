@@ -16,8 +16,8 @@ import numpy as np
 
 from solonav.features import FeatureInput, FeatureStack, SocialDistanceLayer, inputs_from_observation
 from solonav.features.stack import FeatureSpec
+from solonav.irl.model import load_reward_model
 from solonav.irl.reward_net import NumpyRewardFunction, RewardNet
-from solonav.irl.train import load_reward_model
 from solonav.mdp.planning import GridPlan, plan_on_grid
 from solonav.planning.controller import Controller, ControllerConfig
 from solonav.planning.safety import SafetyConfig, safe_command

@@ -12,9 +12,9 @@ import pytest
 
 from solonav.cli.main import main as solonav_main
 from solonav.demos.collect import collect, dataset_info, episode_stats, robot_caused_changes, summarize
-from solonav.demos.samples import operator_labels, segment_episode
 from solonav.features import FeatureStack, LocalGrid
 from solonav.features.grid import grid_segments
+from solonav.irl.samples import operator_labels, segment_episode
 from solonav.irl.svcr import SVCRConfig, sudden_changes
 from solonav.planning.local_planner import DEFAULT_MODELS
 from solonav.sim.recording import DemoDataset, assign_split, replay_without_robot

@@ -89,7 +89,7 @@ def test_episode_sudden_changes_hand_worked():
     over the 2 m/s^2 threshold): one sudden change inside the robot's grid. Person B does the same 5 m to the
     side, outside every grid: not counted. A steady walker never counts.
     """
-    from solonav.eval.metrics import episode_sudden_changes
+    from solonav.irl.svcr import episode_sudden_changes
 
     steps = 20
     t = np.arange(steps + 1) * 0.25

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import torch
 
-from solonav.demos.samples import DemoSample
 from solonav.irl import RewardNet, RewardNetConfig
 from solonav.irl.medirl import (
     SampleBatch,
@@ -23,6 +22,7 @@ from solonav.irl.medirl import (
     t_medirl_loss,
     value_differences,
 )
+from solonav.irl.samples import DemoSample
 from solonav.mdp import GridMDP, expected_svf, path_log_likelihood, soft_value_iteration
 from solonav.utils.validation import ConfigError
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solonav.eval.ranking import LEVEL_GRID, best_level, bootstrap_ranking, weighted_pair_accuracy
 from solonav.irl.medirl import distinct_pairs, pair_accuracy
+from solonav.irl.ranking import LEVEL_GRID, best_level, bootstrap_ranking, weighted_pair_accuracy
 from solonav.utils.validation import ConfigError
 
 

@@ -66,7 +66,7 @@ def test_context_input_sees_the_whole_grid():
 def test_context_model_round_trips(tmp_path):
     from solonav.features.grid import LocalGrid
     from solonav.features.stack import FeatureStack
-    from solonav.irl.train import load_reward_model, save_reward_model
+    from solonav.irl.model import load_reward_model, save_reward_model
 
     spec = FeatureStack(LocalGrid(3, 3, 1.0)).spec
     net = RewardNet(RewardNetConfig(in_channels=len(spec.channels), hidden=(4, 4), context=True)).eval()
@@ -80,7 +80,7 @@ def test_context_model_round_trips(tmp_path):
 def test_scene_bias_adds_one_level_per_grid_that_the_planner_leaves_out(tmp_path):
     from solonav.features.grid import LocalGrid
     from solonav.features.stack import FeatureStack
-    from solonav.irl.train import load_reward_model, save_reward_model
+    from solonav.irl.model import load_reward_model, save_reward_model
 
     torch.manual_seed(0)
     net = RewardNet(RewardNetConfig(in_channels=3, hidden=(8, 8), scene_bias=True)).eval()

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solonav.demos.samples import cells_along, segment_episode
 from solonav.features import FeatureStack, GridPose, LocalGrid
+from solonav.irl.samples import cells_along, segment_episode
 from tests.sim.test_recording import straight_record
 
 GRID = LocalGrid(3, 3, 1.0)

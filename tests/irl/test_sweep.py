@@ -8,7 +8,8 @@ import os
 import pytest
 
 from solonav.cli.main import main
-from solonav.eval.sweep import ClosedLoop, parse_grid, run_sweep
+from solonav.eval.closed_loop import ClosedLoop
+from solonav.irl.sweep import parse_grid, run_sweep
 from solonav.utils.validation import ConfigError
 from tests.irl.test_train import make_small_dataset
 

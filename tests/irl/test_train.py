@@ -15,8 +15,10 @@ import pytest
 import torch
 
 from solonav.features import FeatureStack, LocalGrid
-from solonav.irl import train as train_module
-from solonav.irl.train import TrainConfig, load_reward_model, save_reward_model, train
+from solonav.irl import checkpoint as checkpoint_module
+from solonav.irl.config import TrainConfig
+from solonav.irl.model import load_reward_model, save_reward_model
+from solonav.irl.train import train
 from solonav.sim.recording import DemoDataset
 from solonav.utils.validation import ConfigError
 from tests.irl.test_medirl import toy_samples
@@ -58,13 +60,13 @@ def test_interrupted_run_resumes_to_identical_weights(tmp_path, monkeypatch):
     config = TrainConfig(steps=60, checkpoint_every=25, eval_every=30, hidden=(8, 8))
     full = train(samples, val, SPEC, config, tmp_path / "full.pt", progress=False)
 
-    original = train_module._save_checkpoint
+    original = checkpoint_module.save_checkpoint
 
     def crash_after_first_checkpoint(*args, **kwargs):
         original(*args, **kwargs)
         raise KeyboardInterrupt("killed")
 
-    monkeypatch.setattr(train_module, "_save_checkpoint", crash_after_first_checkpoint)
+    monkeypatch.setattr(checkpoint_module, "save_checkpoint", crash_after_first_checkpoint)
     with pytest.raises(KeyboardInterrupt):
         train(samples, val, SPEC, config, tmp_path / "part.pt", progress=False)
     monkeypatch.undo()
@@ -88,7 +90,7 @@ def test_tensorboard_log_of_a_killed_and_resumed_run_equals_the_metrics_log(tmp_
     samples, val = toy_samples(40, 0), toy_samples(20, 1)
     config = TrainConfig(steps=60, checkpoint_every=25, eval_every=30, hidden=(8, 8))
     full = train(samples, val, SPEC, config, tmp_path / "full.pt", progress=False, tensorboard=tmp_path / "tb_full")
-    original, calls = train_module._save_checkpoint, []
+    original, calls = checkpoint_module.save_checkpoint, []
 
     def crash_at_second_checkpoint(*args, **kwargs):
         calls.append(1)
@@ -96,7 +98,7 @@ def test_tensorboard_log_of_a_killed_and_resumed_run_equals_the_metrics_log(tmp_
             raise KeyboardInterrupt("killed")
         original(*args, **kwargs)
 
-    monkeypatch.setattr(train_module, "_save_checkpoint", crash_at_second_checkpoint)
+    monkeypatch.setattr(checkpoint_module, "save_checkpoint", crash_at_second_checkpoint)
     with pytest.raises(KeyboardInterrupt):
         train(samples, val, SPEC, config, tmp_path / "part.pt", progress=False, tensorboard=tmp_path / "tb")
     monkeypatch.undo()
@@ -122,13 +124,13 @@ def test_tensorboard_without_the_package_is_refused_with_the_install_hint(tmp_pa
 
 def test_resume_refuses_a_checkpoint_of_another_configuration(tmp_path, monkeypatch):
     samples = toy_samples(30, 0)
-    original = train_module._save_checkpoint
+    original = checkpoint_module.save_checkpoint
 
     def crash(*args, **kwargs):
         original(*args, **kwargs)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(train_module, "_save_checkpoint", crash)
+    monkeypatch.setattr(checkpoint_module, "save_checkpoint", crash)
     with pytest.raises(KeyboardInterrupt):
         train(samples, [], SPEC, TrainConfig(steps=30, checkpoint_every=10), tmp_path / "m.pt", progress=False)
     monkeypatch.undo()

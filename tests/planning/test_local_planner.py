@@ -125,7 +125,7 @@ def test_planner_runs_on_a_fine_grid_with_any_model_of_that_grid():
 
 
 def test_planner_refuses_a_mismatched_model_and_acting_before_reset(tmp_path):
-    from solonav.irl.train import save_reward_model
+    from solonav.irl.model import save_reward_model
 
     save_reward_model(tmp_path / "m.pt", RewardNet(), FeatureStack(LocalGrid(5, 5, 0.6)).spec)
     planner = SoloPlanner.from_file(tmp_path / "m.pt")

@@ -125,7 +125,7 @@ def test_config_from_dict_refuses_wrong_kinds_by_name(data, message):
 
 
 def test_a_learning_rate_above_one_is_refused_by_name():
-    from solonav.irl.train import TrainConfig
+    from solonav.irl.config import TrainConfig
     from solonav.predict.train import TrainConfig as PredictTrainConfig
     from solonav.utils.validation import check_learning_rate
 
