@@ -103,32 +103,32 @@ def _latest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
     return np.searchsorted(times, at, side="right") - 1
 
 
-def bag_episode(path: str | Path, *, dt: float = 0.25, kinematics: str = "holonomic", radius: float = 0.3,
-                mount: LaserMount | None = None, topics: BagTopics | None = None, demonstrator: str = "teleop"):
-    """The bag as one :class:`~solonav.sim.recording.EpisodeRecord` (see the module docstring)."""
-    from solonav import __version__
-    from solonav.sim.recording import EpisodeRecord
-
-    dt = check_positive("--dt", dt)
-    mount, topics = mount or LaserMount(), topics or BagTopics()
-    messages = read_bag(path, topics)
-    scans, odoms = messages[topics.scan], messages[topics.odom]
+def _frame_times(path: str | Path, scans: list, odoms: list, dt: float) -> np.ndarray:
+    """The frame times every ``dt`` from the first moment both a scan and odometry have arrived."""
     t0 = max(scans[0][0], odoms[0][0])
     t_end = max(scans[-1][0], odoms[-1][0])
     times = t0 + dt * np.arange(int(np.floor((t_end - t0) / dt + 1e-9)) + 1)
     if len(times) < 2:
         raise ConfigError(f"bag {str(path)!r} spans {t_end - t0:.2f} s of scans and odometry: too short for one "
                           f"step of --dt {dt}")
+    return times
 
-    odom_times = np.array([t for t, _ in odoms])
+
+def _odometry(odoms: list) -> tuple[np.ndarray, list[Odom]]:
+    """The odometry messages' times and their poses."""
     poses = []
     for _, msg in odoms:
         p, tw = msg.pose.pose, msg.twist.twist
         poses.append(odom_from_fields((p.position.x, p.position.y),
                                       (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w),
                                       (tw.linear.x, tw.linear.y), tw.angular.z))
-    frame_odom: list[Odom] = [poses[i] for i in _latest(odom_times, times)]
+    return np.array([t for t, _ in odoms]), poses
 
+
+def _frame_scans(path: str | Path, scans: list, times: np.ndarray, mount: LaserMount) -> tuple[np.ndarray,
+                                                                                                np.ndarray]:
+    """Each frame's newest scan re-projected about the robot's centre into the first scan's beam angles:
+    (ranges [T, B], angles [B])."""
     first = scans[0][1]
     beams = len(first.ranges)
     angles = first.angle_min + first.angle_increment * np.arange(beams)
@@ -144,9 +144,14 @@ def bag_episode(path: str | Path, *, dt: float = 0.25, kinematics: str = "holono
         except InputError as exc:
             raise ConfigError(f"bag {str(path)!r}: scan at {scans[i][0]:.3f} s refused: {exc}") from None
         ranges.append(reproject(report.scan.ranges, report.scan.angles, angles))
+    return np.array(ranges), angles
 
+
+def _frame_people(people: list, times: np.ndarray, odom_times: np.ndarray,
+                  poses: list[Odom]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each person's position, velocity and goal at every frame (T, N, 2), matched by name across messages;
+    untracked frames parked at ``PARK`` with the nearest tracked velocity."""
     ids = PeopleIds()
-    people = messages[topics.people]
     people_times = np.array([t for t, _ in people])
     tracked = []
     for t, msg in people:
@@ -175,8 +180,11 @@ def bag_episode(path: str | Path, *, dt: float = 0.25, kinematics: str = "holono
         human_vel[unseen, j] = human_vel[nearest[unseen], j]
         human_pos[unseen, j] = PARK
         human_goal[:, j] = human_pos[seen[-1], j]
+    return human_pos, human_vel, human_goal
 
-    cmds = messages[topics.cmd_vel]
+
+def _step_commands(cmds: list, times: np.ndarray, frame_odom: list[Odom], kinematics: str) -> np.ndarray:
+    """The command of each step (T - 1, 2): the newest /cmd_vel, zero when none came in ``COMMAND_TIMEOUT``."""
     cmd_times = np.array([t for t, _ in cmds])
     commands = []
     for k, i in enumerate(_latest(cmd_times, times[:-1])):
@@ -185,6 +193,25 @@ def bag_episode(path: str | Path, *, dt: float = 0.25, kinematics: str = "holono
             lin, ang = cmds[i][1].linear, cmds[i][1].angular
             twist = (lin.x, lin.y, ang.z)
         commands.append(tuple(command_from_twist(*twist, frame_odom[k].yaw, kinematics)))
+    return np.array(commands, dtype=float).reshape(-1, 2)
+
+
+def bag_episode(path: str | Path, *, dt: float = 0.25, kinematics: str = "holonomic", radius: float = 0.3,
+                mount: LaserMount | None = None, topics: BagTopics | None = None, demonstrator: str = "teleop"):
+    """The bag as one :class:`~solonav.sim.recording.EpisodeRecord` (see the module docstring)."""
+    from solonav import __version__
+    from solonav.sim.recording import EpisodeRecord
+
+    dt = check_positive("--dt", dt)
+    mount, topics = mount or LaserMount(), topics or BagTopics()
+    messages = read_bag(path, topics)
+    scans, odoms = messages[topics.scan], messages[topics.odom]
+    times = _frame_times(path, scans, odoms, dt)
+    odom_times, poses = _odometry(odoms)
+    frame_odom: list[Odom] = [poses[i] for i in _latest(odom_times, times)]
+    ranges, angles = _frame_scans(path, scans, times, mount)
+    human_pos, human_vel, human_goal = _frame_people(messages[topics.people], times, odom_times, poses)
+    commands = _step_commands(messages[topics.cmd_vel], times, frame_odom, kinematics)
 
     goals = messages[topics.goal]
     robot_pos = np.array([o.position for o in frame_odom])
@@ -193,15 +220,15 @@ def bag_episode(path: str | Path, *, dt: float = 0.25, kinematics: str = "holono
     events = np.array(["nothing"] * (len(times) - 2) + ["success" if reached else "nothing"], dtype="U16")
     data = Path(path).read_bytes()
     episode_id = f"bag-{Path(path).stem}-{hashlib.sha256(data).hexdigest()[:10]}"
+    range_max = float(scans[0][1].range_max)
     meta = {"episode_id": episode_id, "demonstrator": {"name": demonstrator, "source": "rosbag",
                                                        "bag": Path(path).name},
             "scenario": "rosbag", "outcome": "success" if reached else "unfinished", "solonav_version": __version__,
             "world": {"time_step": dt, "robot": {"radius": radius, "kinematics": kinematics},
-                      "tracker": {"range": 8.0}, "lidar": {"range_max": float(first.range_max)}}}
-    return EpisodeRecord(meta, times - t0, robot_pos, np.array([o.world_velocity for o in frame_odom]),
+                      "tracker": {"range": 8.0}, "lidar": {"range_max": range_max}}}
+    return EpisodeRecord(meta, times - times[0], robot_pos, np.array([o.world_velocity for o in frame_odom]),
                          np.array([o.yaw for o in frame_odom]), goal, float(radius), human_pos, human_vel, human_goal,
-                         np.full(n, PEOPLE_RADIUS), np.array(commands, dtype=float).reshape(-1, 2), events,
-                         np.array(ranges), angles, float(first.range_max))
+                         np.full(human_pos.shape[1], PEOPLE_RADIUS), commands, events, ranges, angles, range_max)
 
 
 def reproject(ranges: np.ndarray, angles: np.ndarray, beams: np.ndarray) -> np.ndarray:
