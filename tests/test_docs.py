@@ -5,6 +5,8 @@ or section that moves cannot leave a dead link behind."""
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -67,3 +69,17 @@ def test_every_relative_link_resolves(page: Path):
         elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
             dead.append(f"{target} (no heading #{anchor} in {dest.relative_to(REPO)})")
     assert not dead, f"{page.relative_to(REPO)}: dead links: {', '.join(dead)}"
+
+
+def python_blocks(page: Path) -> list[str]:
+    return re.findall(r"^```python\n(.*?)^```", page.read_text(), re.MULTILINE | re.DOTALL)
+
+
+def test_the_architecture_examples_run():
+    """docs/architecture.md's examples (a layer, a policy, a scenario, ...) run as written, each in a fresh process
+    (they register entries, which must not leak into other tests)."""
+    blocks = python_blocks(REPO / "docs" / "architecture.md")
+    assert len(blocks) >= 4
+    for block in blocks:
+        result = subprocess.run([sys.executable, "-c", block], cwd=REPO, capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, f"this example fails:\n{block}\n{result.stderr[-2000:]}"
