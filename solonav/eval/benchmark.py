@@ -17,23 +17,21 @@ Settings are CrowdNav's: ``invisible`` (the humans ignore the robot; ORCA's safe
 from __future__ import annotations
 
 import csv
-import dataclasses
-import hashlib
 import io
 import json
 import math
 import os
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from solonav.eval.metrics import EpisodeMetrics, aggregate
+from solonav.eval.metrics import aggregate
 from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
-from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, run_episode, single_thread_torch
-from solonav.utils.distributed import connect_ray
+from solonav.eval.results import GroupFile, file_digest, result_row, row_metrics
+from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, ray_episodes, run_episode
 from solonav.utils.io import atomic_write_text, nan_to_null
 from solonav.utils.validation import ConfigError, check_in
 
@@ -96,101 +94,6 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-# --- results files ----------------------------------------------------------------------------------------------
-def file_digest(path: str | os.PathLike | None) -> str | None:
-    if path is None:
-        return None
-    p = Path(path)
-    if not p.is_file():
-        return None
-    return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
-
-
-@dataclass
-class GroupFile:
-    """One group's JSON-lines results file: a header line, then one line per episode."""
-
-    path: Path
-    header: dict
-    episodes: dict[int, dict] = field(default_factory=dict)
-
-    @classmethod
-    def open(cls, path: Path, header: dict) -> GroupFile:
-        """Read what an earlier run finished (dropping a torn last line); refuse a file of another method."""
-        group = cls(path, header)
-        if not path.exists():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(path, json.dumps({"header": header}) + "\n")
-            return group
-        good = 0
-        with path.open("rb") as f:
-            data = f.read()
-        lines = data.split(b"\n")
-        for number, raw in enumerate(lines):
-            if not raw.strip():
-                continue
-            try:
-                row = json.loads(raw)
-            except json.JSONDecodeError:
-                if number >= len(lines) - 2:  # a line torn by a kill: forget it
-                    break
-                raise ConfigError(f"{path}: line {number + 1} is not JSON; delete the file to rerun "
-                                  "the group") from None
-            if number == 0:
-                if row.get("header") != header:
-                    raise ConfigError(f"{path} holds results of another configuration ({row.get('header')}); "
-                                      f"now: {header}. Delete it (or use --fresh) to rerun")
-            else:
-                group.episodes[int(row["index"])] = row
-            good += len(raw) + 1
-        if good < len(data):
-            with path.open("r+b") as f:  # cut the torn tail, so appends start on a fresh line
-                f.truncate(good)
-        return group
-
-    def append(self, row: dict) -> None:
-        with self.path.open("a") as f:
-            f.write(json.dumps(row) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        self.episodes[int(row["index"])] = row
-
-
-def _row(result: EpisodeResult) -> dict:
-    metrics = result.metrics.to_dict()
-    if not math.isfinite(metrics["min_separation"]):
-        metrics["min_separation"] = None
-    return {"index": result.spec.index, **metrics, "plan_time": result.plan_time}
-
-
-def _metrics(row: dict) -> EpisodeMetrics:
-    fields = {f.name for f in dataclasses.fields(EpisodeMetrics)}
-    values = {k: v for k, v in row.items() if k in fields}
-    if values.get("min_separation") is None:
-        values["min_separation"] = math.inf
-    return EpisodeMetrics(**values)
-
-
-# --- executors --------------------------------------------------------------------------------------------------
-def _ray_episodes(make_policy: Callable, specs: list[EpisodeSpec], config, address: str,
-                  chunk: int = 8) -> Iterator[EpisodeResult]:
-    """Run ``specs`` as Ray tasks (``chunk`` episodes each), yielding results as tasks finish."""
-    ray = connect_ray(address)
-    task = ray.remote(_run_chunk)
-    pending = [task.remote(make_policy, specs[i:i + chunk], config) for i in range(0, len(specs), chunk)]
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        yield from ray.get(done[0])
-
-
-def _run_chunk(make_policy: Callable, specs: list[EpisodeSpec], config) -> list[EpisodeResult]:
-    from solonav.sim.world import World
-
-    single_thread_torch()
-    world, policy = World(config), make_policy()
-    return [run_episode(world, policy, spec) for spec in specs]
-
-
 # --- the benchmark ----------------------------------------------------------------------------------------------
 @dataclass
 class BenchmarkConfig:
@@ -237,12 +140,8 @@ def group_header(method: Method, setting: str, scenario: str, split: str) -> dic
             "setting": setting, "scenario": scenario, "split": split, "solonav": __version__}
 
 
-def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
-                  log: Callable[[str], None] = print) -> dict:
-    """Run every missing episode, then write Tables II and III and Figure 5; returns the summary rows."""
-    from solonav.policies import policy_factory
-
-    out = Path(config.out)
+def _open_groups(config: BenchmarkConfig, out: Path) -> list[tuple[Method, str, str, GroupFile]]:
+    """Every (method, setting, scenario) group of ``config`` with its results file (what earlier runs finished)."""
     methods = default_methods()
     groups = []
     for scenario in config.scenarios:
@@ -254,27 +153,40 @@ def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
                 header = group_header(method, setting, scenario, config.split)
                 path = out / "episodes" / f"{scenario}__{setting}__{key}.jsonl"
                 groups.append((method, setting, scenario, GroupFile.open(path, header)))
-    total = len(groups) * config.episodes
+    return groups
+
+
+def _missing_results(config: BenchmarkConfig, method: Method, setting: str, scenario: str,
+                     group: GroupFile) -> Iterable[EpisodeResult]:
+    """The episodes of ``group`` that no earlier run finished, run on workers or Ray as they come."""
+    from solonav.policies import policy_factory
+
+    missing = [EpisodeSpec(scenario, config.split, i) for i in range(config.episodes) if i not in group.episodes]
+    if not missing:
+        return ()
+    factory = policy_factory(method.policy, **method.options_for(setting))
+    wc = world_config(setting)
+    if config.ray_address:
+        return ray_episodes(factory, missing, wc, config.ray_address)
+    return iter_episodes(factory, missing, wc, workers=config.workers)
+
+
+def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
+                  log: Callable[[str], None] = print) -> dict:
+    """Run every missing episode, then write Tables II and III and Figure 5; returns the summary rows."""
+    out = Path(config.out)
+    groups = _open_groups(config, out)
     finished = sum(len([i for i in g.episodes if i < config.episodes]) for *_, g in groups)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=total, initial=finished, desc="episodes", unit="ep")
+        bar = tqdm(total=len(groups) * config.episodes, initial=finished, desc="episodes", unit="ep")
     t0 = time.perf_counter()
     ran = 0
     for method, setting, scenario, group in groups:
-        missing = [EpisodeSpec(scenario, config.split, i) for i in range(config.episodes) if i not in group.episodes]
-        if not missing:
-            continue
-        factory = policy_factory(method.policy, **method.options_for(setting))
-        wc = world_config(setting)
-        if config.ray_address:
-            results: Iterable[EpisodeResult] = _ray_episodes(factory, missing, wc, config.ray_address)
-        else:
-            results = iter_episodes(factory, missing, wc, workers=config.workers)
-        for result in results:
-            group.append(_row(result))
+        for result in _missing_results(config, method, setting, scenario, group):
+            group.append(result_row(result))
             ran += 1
             if bar is not None:
                 bar.update(1)
@@ -299,7 +211,7 @@ def summarize_group(method: Method, setting: str, scenario: str, group: GroupFil
     rows = [group.episodes[i] for i in range(episodes) if i in group.episodes]
     if len(rows) < episodes:
         raise ConfigError(f"{group.path}: {len(rows)} of {episodes} episodes finished")
-    metrics = [_metrics(r) for r in rows]
+    metrics = [row_metrics(r) for r in rows]
     agg = aggregate(metrics)
     n = len(metrics)
     for key in ("success", "collision", "timeout"):
@@ -397,9 +309,6 @@ def write_figure5(config: BenchmarkConfig, out: Path) -> Path | None:
                         title=f"{scenario} {config.split} case {config.figure_index}, robot {setting}")
 
 
-DEMONSTRATORS = ("careful", "normal", "timid", "hurried", "reckless", "sf_polite", "sf_pushy", "noisy")
-
-
 def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Callable[[str], None]) -> dict:
     """Table III: ranking accuracy of SoLo T-DIRL and SoLo DIRL on held-out demonstrations, and SVCR.
 
@@ -410,13 +319,15 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     crossing, robot visible (Table II). Returns {"methods": rows, "margin": difference}.
     """
     from solonav.demos.collect import collect
+    from solonav.demos.presets import builtin_names
     from solonav.irl.ranking import SPLITS, compare_ranked, dataset_svcr, load_for_ranking, ranking_metrics
     from solonav.sim.recording import DemoDataset
 
     demos = out / "demos"
-    if len(DemoDataset.open(demos, create=True).entries) < len(DEMONSTRATORS) * config.demo_cases:
-        log(f"recording {len(DEMONSTRATORS)} x {config.demo_cases} demonstrations on test cases into {demos}")
-        for name in DEMONSTRATORS:
+    demonstrators = builtin_names()  # the built-in presets, in their listed order (the recording order)
+    if len(DemoDataset.open(demos, create=True).entries) < len(demonstrators) * config.demo_cases:
+        log(f"recording {len(demonstrators)} x {config.demo_cases} demonstrations on test cases into {demos}")
+        for name in demonstrators:
             collect(name, "circle_crossing", config.demo_cases, demos, split="test", progress=False,
                     workers=config.workers or os.cpu_count() or 1)
     models = _models_dir()
@@ -441,7 +352,7 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     md = io.StringIO()
     md.write("# Table III: trajectory ranking\n\n")
     md.write(f"Accuracy: held-out pairs of {human['episodes']} demonstrations recorded on CrowdNav test cases "
-             f"0-{config.demo_cases - 1} by {len(DEMONSTRATORS)} scripted demonstrators (a pair is correct when "
+             f"0-{config.demo_cases - 1} by {len(demonstrators)} scripted demonstrators (a pair is correct when "
              "the one with the higher SVCR gets the lower discounted reward). SVCR: the planners in closed loop "
              "(circle crossing, robot visible, Table II); Human: the demonstrations, measured the same way. "
              f"Intervals: 95 % from a paired bootstrap over the {boot['clusters']} test cases, each with all its "

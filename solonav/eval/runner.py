@@ -1,4 +1,4 @@
-"""Run episodes: one robot policy through scenes, serially or in parallel worker processes.
+"""Run episodes: one robot policy through scenes, serially, in parallel worker processes or as Ray tasks.
 
 Workers receive picklable factories (``functools.partial`` of a constructor), build their own world and
 policy once, and return per-episode results in the order of the episode list, so the numbers never depend on
@@ -17,6 +17,7 @@ from solonav.eval.metrics import EpisodeMetrics, episode_metrics
 from solonav.sim.policy import RobotPolicy
 from solonav.sim.scenarios import make_scene
 from solonav.sim.world import Trajectory, World, WorldConfig
+from solonav.utils.distributed import connect_ray
 from solonav.utils.workers import worker_pool
 
 
@@ -82,6 +83,23 @@ def _init_worker(make_world: Callable[[], World], make_policy: Callable[[], Robo
 
 def _run_in_worker(spec: EpisodeSpec) -> EpisodeResult:
     return run_episode(_worker["world"], _worker["policy"], spec, known_map=_worker["known_map"])
+
+
+def ray_episodes(make_policy: Callable, specs: list[EpisodeSpec], config, address: str,
+                  chunk: int = 8) -> Iterator[EpisodeResult]:
+    """Run ``specs`` as Ray tasks (``chunk`` episodes each), yielding results as tasks finish."""
+    ray = connect_ray(address)
+    task = ray.remote(_run_chunk)
+    pending = [task.remote(make_policy, specs[i:i + chunk], config) for i in range(0, len(specs), chunk)]
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        yield from ray.get(done[0])
+
+
+def _run_chunk(make_policy: Callable, specs: list[EpisodeSpec], config) -> list[EpisodeResult]:
+    single_thread_torch()
+    world, policy = World(config), make_policy()
+    return [run_episode(world, policy, spec) for spec in specs]
 
 
 def iter_episodes(make_policy: Callable[[], RobotPolicy], specs: Iterable[EpisodeSpec],

@@ -7,7 +7,8 @@ import json
 
 import pytest
 
-from solonav.eval.benchmark import BenchmarkConfig, GroupFile, run_benchmark, wilson_interval
+from solonav.eval.benchmark import BenchmarkConfig, run_benchmark, wilson_interval
+from solonav.eval.results import GroupFile
 from solonav.utils.validation import ConfigError
 
 
