@@ -75,7 +75,7 @@ def cmd_collect(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from solonav.demos.demonstrators import describe_demonstrators
+    from solonav.demos.presets import describe_demonstrators
 
     descriptions = describe_demonstrators()
     width = max(len(n) for n in descriptions)
@@ -168,13 +168,13 @@ def cmd_teleop(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add ``demos`` and its subcommands to ``subparsers`` (the main parser's ``add_subparsers()``)."""
-    from solonav.demos.demonstrators import DEMONSTRATORS
+    from solonav.demos.presets import DEMONSTRATORS
 
     demos = subparsers.add_parser("demos", help="demonstrations: collect, list demonstrators, dataset info, teleop")
     sub = demos.add_subparsers(dest="demos_command", required=True)
 
     p = sub.add_parser("collect", help="record a scripted demonstrator's episodes into a dataset folder")
-    p.add_argument("--demonstrator", required=True, choices=sorted(DEMONSTRATORS))
+    p.add_argument("--demonstrator", required=True, choices=DEMONSTRATORS.names())
     p.add_argument("--episodes", type=int, required=True, help="number of cases, from --start")
     p.add_argument("--out", required=True, help="dataset folder (created; episodes of the same id are replaced)")
     p.add_argument("--start", type=int, default=0, help="first case index")

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solonav.demos.demonstrators import make_demonstrator
+from solonav.demos.presets import DEMONSTRATORS, make_demonstrator
 from solonav.irl.samples import episode_case, time_step
 from solonav.irl.svcr import SVCRConfig, sudden_by_frame
 from solonav.sim.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
@@ -123,9 +123,7 @@ def collect(demonstrator: str, scenario: str, episodes: int, out: str | Path, *,
     Returns the episode ids in case order (:func:`episode_id`; other settings than the defaults give other ids);
     an episode of the same id already in the dataset is replaced (by the same file, unless the code has changed).
     """
-    from solonav.demos.demonstrators import DEMONSTRATORS
-
-    check_in("demonstrator", demonstrator, DEMONSTRATORS)
+    DEMONSTRATORS.info(demonstrator)  # an unknown name is refused naming the known ones
     check_in("split", split, SPLIT_OFFSETS)
     episodes = _check_int("episodes", episodes, 1)
     start = _check_int("start", start, 0)

@@ -16,7 +16,7 @@ returns it as an :class:`~solonav.sim.recording.EpisodeRecord` by replaying the 
 :func:`~solonav.sim.recording.record_episode` (the world is deterministic, so the replay is the episode; it is
 checked to be), so teleoperated episodes are recorded by exactly the same code as scripted ones.
 
-:class:`TeleopWindow` is the thin matplotlib driver: a figure drawn with :class:`~solonav.eval.plots.FrameDrawer`
+:class:`TeleopWindow` is the thin matplotlib driver: a figure drawn with :class:`~solonav.sim.render.FrameDrawer`
 whose key events go to the policy and whose timer steps the session in (scaled) real time. It works headless too
 (an Agg canvas; call :meth:`~TeleopWindow.tick` and send key events through the canvas), which is how it is
 tested. :func:`run_key_script` drives a session from a scripted key list (``solonav demos teleop --headless-keys``).
@@ -369,7 +369,7 @@ class TeleopWindow:
     """
 
     def __init__(self, session: TeleopSession, figure=None, *, time_scale: float = 1.0, trail: int = 40) -> None:
-        from solonav.eval.plots import FrameDrawer, episode_limits, new_figure
+        from solonav.sim.render import FrameDrawer, episode_limits, new_figure
 
         check_positive("time_scale", time_scale)
         self.session = session
@@ -419,7 +419,7 @@ class TeleopWindow:
 
     # --- drawing --------------------------------------------------------------------------------------
     def redraw(self) -> None:
-        from solonav.eval.plots import FrameState
+        from solonav.sim.render import FrameState
 
         traj = self.session.world.trajectory()
         self.drawer.update(FrameState.from_trajectory(traj, len(traj.times) - 1, self.trail))

@@ -8,19 +8,16 @@ import numpy as np
 import pytest
 
 from solonav.demos.collect import episode_stats
-from solonav.demos.demonstrators import (
-    DEMONSTRATORS,
-    ORCADemoParams,
-    ReactiveParams,
-    SocialForceDemoParams,
-    describe_demonstrators,
-    make_demonstrator,
-)
+from solonav.demos.orca_demonstrator import ORCADemonstrator, ORCADemoParams
+from solonav.demos.presets import DEMONSTRATORS, describe_demonstrators, make_demonstrator
+from solonav.demos.reactive import ReactiveParams
+from solonav.demos.social_force_demonstrator import SocialForceDemoParams
 from solonav.sim.recording import record_episode
 from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
 from solonav.sim.scenarios import Scene, make_scene
 from solonav.sim.sensors import TrackerConfig
 from solonav.sim.world import World, WorldConfig
+from solonav.utils.registry import Registry
 from solonav.utils.validation import ConfigError
 
 NAMES = sorted(DEMONSTRATORS)
@@ -85,6 +82,39 @@ def test_presets_are_described_and_cover_the_brief():
     assert all(descriptions[n] and "\n" not in descriptions[n] for n in NAMES)
     meta = make_demonstrator("careful", seed=5).describe()
     assert meta["name"] == "careful" and meta["seed"] == 5 and meta["params"]["safety_space"] == 0.3
+
+
+def test_demonstrators_are_one_registry_with_descriptions_as_info():
+    from solonav.demos import DEMONSTRATORS as EXPORTED
+    from solonav.demos.presets import Preset, builtin_names
+
+    assert EXPORTED is DEMONSTRATORS and isinstance(DEMONSTRATORS, Registry)
+    assert describe_demonstrators() == {n: DEMONSTRATORS.info(n)["description"] for n in NAMES}
+    # Table III records the built-ins in their listed order, not sorted.
+    assert builtin_names() == ("careful", "normal", "timid", "hurried", "reckless", "sf_polite", "sf_pushy", "noisy")
+    with pytest.raises(ConfigError, match="unknown demonstrator 'nobody'; known: careful, hurried, noisy"):
+        make_demonstrator("nobody")
+    # A new demonstrator: one class (here an existing one) and one registration.
+    DEMONSTRATORS.register("cautious", Preset("cautious", ORCADemonstrator, ORCADemoParams(safety_space=0.5)),
+                           description="ORCA with a half-metre margin")
+    try:
+        made = make_demonstrator("cautious", seed=2)
+        assert isinstance(made, ORCADemonstrator) and made.describe()["params"]["safety_space"] == 0.5
+        assert describe_demonstrators()["cautious"] == "ORCA with a half-metre margin"
+        assert builtin_names()[-1] == "noisy"  # registering does not change the built-ins
+    finally:
+        DEMONSTRATORS.unregister("cautious")
+
+
+def test_route_graph_never_cuts_a_corner():
+    """Route searches planning.graph's grid graph without corner cutting: a diagonal between two blocked cells is
+    no edge, while the global planner's graph (corner cutting) keeps it."""
+    from solonav.planning.graph import grid_graph
+
+    free = np.array([[True, False], [False, True]])
+    assert grid_graph(free, 0.1).nnz == 1 and grid_graph(free, 0.1, cut_corners=False).nnz == 0
+    free = np.ones((2, 2), bool)
+    assert grid_graph(free, 0.1).nnz == grid_graph(free, 0.1, cut_corners=False).nnz == 6
 
 
 @pytest.mark.parametrize("name", ["noisy", "timid", "sf_polite"])
@@ -204,7 +234,7 @@ def _wall_scene() -> Scene:
 
 
 def test_with_the_static_map_demonstrators_route_around_obstacles():
-    from solonav.demos.demonstrators import Route
+    from solonav.demos.route import Route
 
     scene = _wall_scene()
     route = Route(scene.obstacles, scene.robot_start, scene.robot_goal, 0.3)
