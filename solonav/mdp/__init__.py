@@ -5,6 +5,7 @@ S x A x S transition tensor is ever built.
 """
 
 from solonav.mdp.grid_mdp import ACTIONS_4, ACTIONS_8, GridMDP
+from solonav.mdp.maxent import soft_log_partition, soft_visitation
 from solonav.mdp.solvers import (
     SoftPolicy,
     best_path,
@@ -23,5 +24,7 @@ __all__ = [
     "expected_svf",
     "hard_value_iteration",
     "path_log_likelihood",
+    "soft_log_partition",
     "soft_value_iteration",
+    "soft_visitation",
 ]
