@@ -88,6 +88,10 @@ class LocalGrid:
         """Centres of all cells in the grid frame, (H, W, 2): a read-only array this grid computes once."""
         return self._cell_centers
 
+    def __getstate__(self) -> dict:
+        """Pickle (and copy) the geometry only: the cell centres are rebuilt, read-only, on first use."""
+        return {"rows": self.rows, "cols": self.cols, "resolution": self.resolution}
+
     @cached_property
     def _cell_centers(self) -> np.ndarray:
         # Kept on the instance (cached_property writes its __dict__, which frozen allows): no module-level cache.

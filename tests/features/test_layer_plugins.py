@@ -4,6 +4,7 @@ names and parameters, ``FeatureStack.from_spec`` rebuilds that stack, and any pa
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -205,3 +206,5 @@ def test_the_grid_owns_its_cell_centres():
     assert centres is grid.cell_centers_local() and not centres.flags.writeable
     assert LocalGrid(4, 3, 0.5).cell_centers_local() is not centres  # each grid its own, no module-level cache
     np.testing.assert_array_equal(centres[0, 0], [1.5, 0.5])
+    sent = pickle.dumps(grid)  # to a worker: the geometry only, the centres rebuilt read-only there
+    assert len(sent) < centres.nbytes and not pickle.loads(sent).cell_centers_local().flags.writeable
