@@ -63,9 +63,12 @@ class GlobalPlannerNode:
         from nav_msgs.msg import OccupancyGrid, Odometry, Path
         from std_msgs.msg import String
 
+        from solonav.planning.roadmap import RoadmapCache
+
         self.rospy, self.radius, self.tolerance, self.frame = rospy, robot_radius, goal_tolerance, frame
         self.lock = threading.Lock()
         self.planner = None
+        self.roadmaps = RoadmapCache(size=2)  # a /map sent again (a new latched publisher) is not rebuilt
         self.position: np.ndarray | None = None
         self.legs: list[np.ndarray] = []
         self.leg = 0
@@ -87,7 +90,7 @@ class GlobalPlannerNode:
         from solonav.planning.global_planner import VoronoiPlanner
 
         try:
-            planner = VoronoiPlanner(occupancy_map_from_msg(msg), self.radius)
+            planner = VoronoiPlanner(occupancy_map_from_msg(msg), self.radius, cache=self.roadmaps)
         except ConfigError as exc:
             self.rospy.logerr(f"solonav global planner: /map refused: {exc}")
             return
