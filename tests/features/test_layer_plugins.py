@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -208,3 +210,15 @@ def test_the_grid_owns_its_cell_centres():
     np.testing.assert_array_equal(centres[0, 0], [1.5, 0.5])
     sent = pickle.dumps(grid)  # to a worker: the geometry only, the centres rebuilt read-only there
     assert len(sent) < centres.nbytes and not pickle.loads(sent).cell_centers_local().flags.writeable
+
+
+def test_importing_the_features_loads_only_light_modules():
+    code = ("import json, sys, solonav.features; print(json.dumps(sorted(m for m in sys.modules if m.startswith("
+            "('solonav.', 'torch', 'matplotlib', 'scipy', 'pyrvo', 'rvo2')))))")
+    loaded = set(json.loads(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                                           text=True).stdout))
+    sim = {m for m in loaded if m.startswith("solonav.sim")}
+    assert sim <= {"solonav.sim", "solonav.sim.sensors", "solonav.sim.social", "solonav.sim.obstacles",
+                   "solonav.sim.geometry"}, sim
+    assert "solonav.sim.sensors" in sim  # the layers do read the sensors' helpers, lightly
+    assert {m for m in loaded if not m.startswith(("solonav.features", "solonav.sim", "solonav.utils"))} == set()
