@@ -53,11 +53,29 @@ def evaluate(net: RewardNet, mdp: GridMDP, batch: SampleBatch, gamma: float) -> 
     with torch.no_grad():
         reward = net(batch.features)
         returns = discounted_returns(reward, batch, gamma).numpy()
-        loglik = path_log_likelihoods(mdp, reward, batch)
+        loglik = _log_likelihoods(mdp, reward, batch)
     right, pairs = concordant_pairs(returns, batch.svcr.numpy())
     moves = float((batch.lengths - 1).sum())
     return {"ranking_accuracy": right / pairs if pairs else float("nan"), "pairs": int(pairs),
             "nll_per_move": float(-loglik.sum() / max(moves, 1.0)), "samples": len(batch)}
+
+
+_POLICY_ENTRIES = 2**25  # a likelihood solve's policy [T, B, S, A] above this many entries goes in chunks of B
+
+
+def _log_likelihoods(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch) -> torch.Tensor:
+    """:func:`path_log_likelihoods` of the whole batch, solved in chunks of samples where one solve's policy
+    would not fit in about 256 MB (a large validation set); batches below that are solved at once, as before."""
+    per_sample = max(int(batch.lengths.max()) - 1, 1) * mdp.n_states * mdp.n_actions
+    chunk = max(1, _POLICY_ENTRIES // per_sample)
+    if len(batch) <= chunk:
+        return path_log_likelihoods(mdp, reward, batch)
+    parts = []
+    for first in range(0, len(batch), chunk):
+        rows = slice(first, first + chunk)
+        part = SampleBatch(batch.features[rows], batch.paths[rows], batch.lengths[rows], batch.svcr[rows])
+        parts.append(path_log_likelihoods(mdp, reward[rows], part))
+    return torch.cat(parts)
 
 
 def batch_sampler(samples: list, config: TrainConfig) -> tuple[Draw, int]:
