@@ -11,7 +11,6 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from solonav.sim.social import DISCOMFORT_DIST
 from solonav.sim.world import Event
 from solonav.utils.validation import ConfigError
 
@@ -31,9 +30,10 @@ class RewardConfig:
             if not (isinstance(value, int | float) and math.isfinite(value)):
                 raise ConfigError(f"reward.{f.name} must be a finite number, got {value!r}")
 
-    def reward(self, event: Event, min_gap: float, discomfort_dist: float = DISCOMFORT_DIST,
-               time_step: float = 0.25) -> float:
-        """The reward of a step that ended in ``event`` with closest robot-human gap ``min_gap``."""
+    def reward(self, event: Event, min_gap: float, discomfort_dist: float, time_step: float) -> float:
+        """The reward of a step of ``time_step`` seconds that ended in ``event`` with closest robot-human gap
+        ``min_gap`` (a discomfort step: a gap below ``discomfort_dist``, CrowdNav's
+        :data:`~solonav.sim.social.DISCOMFORT_DIST`)."""
         if event is Event.SUCCESS:
             return float(self.success)
         if event is Event.COLLISION:
