@@ -105,11 +105,11 @@ def _inputs(mdp: GridMDP, reward, starts, horizons) -> tuple[torch.Tensor, np.nd
     if r.dim() != 2 or r.shape[1] != mdp.n_states:
         raise ConfigError(f"reward must be [B, {mdp.height}, {mdp.width}] or [B, {mdp.n_states}], "
                           f"got shape {tuple(r.shape)}")
-    r = r.double()
-    if not torch.isfinite(r).all():
+    r = r.double().cpu()
+    if not np.isfinite(r.numpy()).all():
         raise ConfigError("reward contains NaN or infinite values")
-    s = np.asarray(torch.as_tensor(starts).reshape(-1), dtype=np.int64)
-    h = np.asarray(torch.as_tensor(horizons).reshape(-1), dtype=np.int64)
+    s = torch.as_tensor(starts).reshape(-1).long().numpy()
+    h = torch.as_tensor(horizons).reshape(-1).long().numpy()
     if len(s) != r.shape[0] or ((s < 0) | (s >= mdp.n_states)).any():
         raise ConfigError(f"starts must be {r.shape[0]} cell indices in [0, {mdp.n_states}), got {s.tolist()}")
     if len(h) != r.shape[0] or (h < 0).any():
