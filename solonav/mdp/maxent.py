@@ -53,7 +53,9 @@ class _ExpSolve:
         data = (counts.data * e[:, counts.indices]).ravel()
         self.m = scipy.sparse.csr_matrix((data, indices, indptr), shape=(batch * n, batch * n))
         self.shape = (batch, n)
-        self.y = np.empty((t_max + 1, batch * n))
+        # Y and the forward pass's q in one block: one allocation, which the allocator reuses from call to call
+        self._tables = np.empty((2, t_max + 1, batch * n))
+        self.y = self._tables[0]
         self.y[0] = 1.0
         for k in range(1, t_max + 1):
             self.y[k] = 0.0
@@ -84,17 +86,14 @@ class _ExpSolve:
         """Expected visitation frequencies over t = 0..T_b from each map's start cell [B, S]."""
         cells = np.arange(self.shape[0]) * self.shape[1] + starts
         entering = {int(k): cells[horizons == k] for k in np.unique(horizons)}
-        q, nxt = np.zeros(self.y.shape[1]), np.empty(self.y.shape[1])
-        total, dist = np.zeros_like(q), np.empty_like(q)
-        for k in range(len(self.y) - 1, -1, -1):  # k moves to go; maps with k > T_b have q = 0
+        q = self._tables[1]  # q[k]: the forward pass with k moves to go (0 for maps with T_b < k)
+        for k in range(len(self.y) - 1, -1, -1):
+            q[k] = 0.0
+            if k + 1 < len(self.y):
+                self.product(q[k + 1], q[k], transposed=True)
             if k in entering:
-                q[entering[k]] = 1.0 / self.y[k, entering[k]]
-            total += np.multiply(q, self.y[k], out=dist)
-            if k:
-                nxt.fill(0.0)
-                self.product(q, nxt, transposed=True)
-                q, nxt = nxt, q
-        return total.reshape(self.shape)
+                q[k, entering[k]] = 1.0 / self.y[k, entering[k]]
+        return np.einsum("ij,ij->j", q, self.y).reshape(self.shape)  # sum_k d_k, d_k = q[k] * Y_k
 
 
 def _inputs(mdp: GridMDP, reward, starts, horizons) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
