@@ -33,7 +33,14 @@ import numpy as np
 from solonav.demos.presets import DEMONSTRATORS, make_demonstrator
 from solonav.irl.samples import episode_case, time_step
 from solonav.irl.svcr import SVCRConfig, sudden_by_frame
-from solonav.sim.recording import DemoDataset, EpisodeRecord, assign_split, record_episode, replay_without_robot
+from solonav.sim.recording import (
+    DemoDataset,
+    EpisodeRecord,
+    RobotFreeReplays,
+    assign_split,
+    record_episode,
+    replay_without_robot,
+)
 from solonav.sim.scenarios import SPLIT_OFFSETS, case_range, make_scene
 from solonav.sim.world import World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in
@@ -207,12 +214,13 @@ def episode_stats(record: EpisodeRecord, *, sudden_change: float = SUDDEN_CHANGE
             "sudden_per_step": sudden, "nearby_dv": nearby_dv}
 
 
-def robot_caused_changes(record: EpisodeRecord, config: SVCRConfig | None = None) -> int:
+def robot_caused_changes(record: EpisodeRecord, config: SVCRConfig | None = None,
+                         replays: RobotFreeReplays | None = None) -> int:
     """The sudden velocity changes (SVCR's definition, every person, the whole scene) that the robot caused: those
     of the recording minus those of its case replayed without the robot (:func:`replay_without_robot`)."""
     dt = time_step(record)
     seen = sudden_by_frame(record.human_pos, record.human_vel, record.human_goal, dt, config)
-    unseen = sudden_by_frame(*replay_without_robot(record), dt, config)
+    unseen = sudden_by_frame(*replay_without_robot(record, replays), dt, config)
     return int(seen.sum()) - int(unseen.sum())
 
 
@@ -223,11 +231,12 @@ def summarize(records: list[EpisodeRecord], *, robot_caused: bool = False) -> di
     its path, over all its episodes (one robot-free replay per case)."""
     groups: dict[str, list[dict]] = {}
     order = sorted(range(len(records)), key=lambda k: episode_case(records[k]))  # a case's replay is shared
+    replays = RobotFreeReplays(size=1)
     for k in order:
         record = records[k]
         stats = episode_stats(record)
         if robot_caused:
-            stats["robot_caused"] = robot_caused_changes(record)
+            stats["robot_caused"] = robot_caused_changes(record, replays=replays)
         name = str(record.meta.get("demonstrator", {}).get("name"))
         groups.setdefault(name, []).append(stats)
     out = {}

@@ -17,7 +17,7 @@ import numpy as np
 from solonav.features import FeatureInput, FeatureStack, GridPose, LocalGrid
 from solonav.features.grid import grid_segments
 from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_by_frame, svcr
-from solonav.sim.recording import EpisodeRecord, replay_without_robot
+from solonav.sim.recording import EpisodeRecord, RobotFreeReplays, replay_without_robot
 from solonav.utils.validation import ConfigError, check_in
 
 
@@ -105,13 +105,14 @@ LABEL_CHOICES = (*LABELS, "operator")  # per demonstrator, from a split's segmen
 
 def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
                     frame: str = "goal", diagonals: bool = False, tracker_range: float | None = None,
-                    min_cells: int = 2, label: str = "svcr") -> list[DemoSample]:
+                    min_cells: int = 2, label: str = "svcr", replays: RobotFreeReplays | None = None
+                    ) -> list[DemoSample]:
     """Cut one episode into grid segments: features at entry, cell path until exit, and the segment's SVCR.
 
     ``label="robot_caused"`` puts in the ``svcr`` field the sudden changes the robot caused per metre instead:
     the segment's count minus the count in the same grid region and frames when the case is replayed without
-    the robot (:func:`~solonav.sim.recording.replay_without_robot`); it can be negative (the robot's presence
-    spared a change), and ``sudden`` keeps the recorded count.
+    the robot (:func:`~solonav.sim.recording.replay_without_robot`, through ``replays`` when given); it can be
+    negative (the robot's presence spared a change), and ``sudden`` keeps the recorded count.
     """
     check_in("frame", frame, ("goal", "heading"))
     check_in("label", label, LABELS)
@@ -127,7 +128,7 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
     counts = segment_sudden_counts(grid, segments, record.human_pos, sudden)
     caused = counts
     if label == "robot_caused":
-        free_pos, free_vel, free_goal = replay_without_robot(record)
+        free_pos, free_vel, free_goal = replay_without_robot(record, replays)
         free = sudden_by_frame(free_pos, free_vel, free_goal, dt, svcr_config)
         caused = counts - segment_sudden_counts(grid, segments, free_pos, free)
     for segment, count, rated in zip(segments, counts, caused, strict=True):
@@ -164,7 +165,9 @@ def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = 
         order = range(len(records))
         if cut_label == "robot_caused":  # one case after another, so its demonstrations share one cached replay
             order = sorted(order, key=lambda k: episode_case(records[k]))
-        cut = {k: segment_episode(records[k], stack, svcr_config, frame=frame, label=cut_label) for k in order}
+        replays = RobotFreeReplays(size=1)
+        cut = {k: segment_episode(records[k], stack, svcr_config, frame=frame, label=cut_label, replays=replays)
+               for k in order}
         out[split] = [s for k in range(len(records)) for s in cut[k]]
         if label == "operator":
             out[split] = operator_labels(out[split])

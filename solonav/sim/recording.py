@@ -25,11 +25,11 @@ files of a killed write are removed by the next addition.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import hashlib
 import io
 import json
 import zipfile
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -273,7 +273,30 @@ def record_episode(world, policy, scene, *, episode_id: str, demonstrator: dict,
                          float(world.config.lidar.range_max))
 
 
-def replay_without_robot(record: EpisodeRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+class RobotFreeReplays:
+    """The robot-free replays of recently seen cases, owned by whoever replays many records (the demonstrations of
+    one case share one run): at most ``size`` cases, least recently used dropped first."""
+
+    def __init__(self, size: int = 64) -> None:
+        self.size = size
+        self._runs: OrderedDict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
+
+    def get(self, case_json: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if case_json in self._runs:
+            self._runs.move_to_end(case_json)
+            return self._runs[case_json]
+        run = _robot_free_run(case_json)
+        self._runs[case_json] = run
+        if len(self._runs) > self.size:
+            self._runs.popitem(last=False)
+        return run
+
+    def __len__(self) -> int:
+        return len(self._runs)
+
+
+def replay_without_robot(record: EpisodeRecord, replays: RobotFreeReplays | None = None
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The people of a recorded episode's case replayed without the robot: positions, velocities and goals
     ``(T, N, 2)`` over the record's ``T`` frames (read-only arrays).
 
@@ -282,7 +305,7 @@ def replay_without_robot(record: EpisodeRecord) -> tuple[np.ndarray, np.ndarray,
     episode nor appears in a scan the people could react to). A record made with an invisible robot is
     reproduced exactly. Needs the case and the world in the record's meta (``scenario``, ``split``, ``index``,
     ``world``), as :func:`~solonav.demos.collect.collect` writes them. The replay does not depend on the
-    demonstrator, so the demonstrations of one case share one (cached) run.
+    demonstrator, so the demonstrations of one case can share one run: pass the same ``replays`` for all.
     """
     meta = record.meta
     missing = [k for k in ("scenario", "split", "index", "world") if k not in meta]
@@ -291,7 +314,8 @@ def replay_without_robot(record: EpisodeRecord) -> tuple[np.ndarray, np.ndarray,
     case = [str(meta["scenario"]), str(meta["split"]), int(meta["index"]), meta.get("scenario_options") or {},
             meta["world"]]
     try:
-        replay = _robot_free_run(json.dumps(case, sort_keys=True))
+        case_json = json.dumps(case, sort_keys=True)
+        replay = replays.get(case_json) if replays is not None else _robot_free_run(case_json)
     except ConfigError as error:
         raise ConfigError(f"episode {record.episode_id!r} cannot be replayed: {error}") from None
     frames = len(record.times)
@@ -301,7 +325,6 @@ def replay_without_robot(record: EpisodeRecord) -> tuple[np.ndarray, np.ndarray,
     return tuple(a[:frames] for a in replay)  # type: ignore[return-value]
 
 
-@functools.lru_cache(maxsize=64)
 def _robot_free_run(case_json: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The people of one case, without the robot, until the world's time limit."""
     from solonav.sim.scenarios import make_scene

@@ -17,7 +17,7 @@ from solonav.features.grid import grid_segments
 from solonav.irl.samples import operator_labels, segment_episode
 from solonav.irl.svcr import SVCRConfig, sudden_changes
 from solonav.planning.local_planner import DEFAULT_MODELS
-from solonav.sim.recording import DemoDataset, assign_split, replay_without_robot
+from solonav.sim.recording import DemoDataset, RobotFreeReplays, assign_split, replay_without_robot
 from solonav.sim.scenarios import case_seed
 from solonav.utils.validation import ConfigError
 from tests.sim.test_recording import straight_record
@@ -165,6 +165,21 @@ def test_replay_without_robot_reproduces_an_invisible_robots_episode(tmp_path, s
         pos, _, _ = replay_without_robot(record)
         assert pos.shape == record.human_pos.shape
         assert np.abs(pos - record.human_pos).max() > 0.1
+
+
+def test_replays_are_shared_by_their_owner_only(tmp_path):
+    collect("careful", "circle_crossing", 2, tmp_path / "a", split="val", progress=False)
+    collect("timid", "circle_crossing", 1, tmp_path / "b", split="val", progress=False)
+    first, second = DemoDataset.open(tmp_path / "a").episodes()
+    same_case = DemoDataset.open(tmp_path / "b").episodes()[0]  # case 0 again, another demonstrator
+    replays = RobotFreeReplays(size=1)
+    shared = replay_without_robot(first, replays)
+    assert replay_without_robot(same_case, replays)[0].base is shared[0].base  # one run for one case
+    other = replay_without_robot(second, replays)  # another case evicts the first (size 1)
+    assert len(replays) == 1 and other[0].base is not shared[0].base
+    fresh = replay_without_robot(first)  # without an owner nothing is kept
+    np.testing.assert_array_equal(fresh[0], shared[0])
+    assert fresh[0].base is not shared[0].base
 
 
 def test_replay_without_robot_needs_the_case(tmp_path):
