@@ -150,3 +150,13 @@ def test_bad_input_is_refused_by_name(kwargs, message):
     for solve in (soft_visitation, soft_log_partition):
         with pytest.raises(ConfigError, match=message):
             solve(GridMDP(3, 3), args["reward"], args["starts"], args["horizons"], domain=domain)
+
+
+def test_the_public_sparse_products_give_the_same_results(monkeypatch):
+    """Without scipy's private matvec kernels (a scipy that moved them) the public products are used."""
+    mdp = GridMDP(5, 4)
+    reward, starts, horizons = random_batch(mdp, 3, 9, seed=9)
+    direct = soft_visitation(mdp, reward, starts, horizons)
+    monkeypatch.setattr(maxent, "csr_matvec", None)
+    np.testing.assert_allclose(soft_visitation(mdp, reward, starts, horizons).numpy(), direct.numpy(), rtol=1e-14,
+                               atol=1e-15)
