@@ -80,7 +80,8 @@ class _ExpSolve:
     def log_partition(self, r: np.ndarray, starts: np.ndarray, horizons: np.ndarray) -> np.ndarray:
         """V_{T_b}(s_b) = r(s_b) + T_b max r + log Y_{T_b}(s_b) [B]."""
         maps = np.arange(self.shape[0])
-        return r[maps, starts] + horizons * self.top + np.log(self.y[horizons, maps * self.shape[1] + starts])
+        with np.errstate(divide="ignore"):  # log 0 only in maps that are not exact (solved again in the log domain)
+            return r[maps, starts] + horizons * self.top + np.log(self.y[horizons, maps * self.shape[1] + starts])
 
     def visitation(self, starts: np.ndarray, horizons: np.ndarray) -> np.ndarray:
         """Expected visitation frequencies over t = 0..T_b from each map's start cell [B, S]."""
@@ -92,8 +93,10 @@ class _ExpSolve:
             if k + 1 < len(self.y):
                 self.product(q[k + 1], q[k], transposed=True)
             if k in entering:
-                q[k, entering[k]] = 1.0 / self.y[k, entering[k]]
-        return np.einsum("ij,ij->j", q, self.y).reshape(self.shape)  # sum_k d_k, d_k = q[k] * Y_k
+                with np.errstate(divide="ignore"):  # as in log_partition
+                    q[k, entering[k]] = 1.0 / self.y[k, entering[k]]
+        with np.errstate(invalid="ignore"):
+            return np.einsum("ij,ij->j", q, self.y).reshape(self.shape)  # sum_k d_k, d_k = q[k] * Y_k
 
 
 def _inputs(mdp: GridMDP, reward, starts, horizons) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:

@@ -160,3 +160,16 @@ def test_the_public_sparse_products_give_the_same_results(monkeypatch):
     monkeypatch.setattr(maxent, "csr_matvec", None)
     np.testing.assert_allclose(soft_visitation(mdp, reward, starts, horizons).numpy(), direct.numpy(), rtol=1e-14,
                                atol=1e-15)
+
+
+def test_a_start_whose_exponential_values_underflow_to_zero_is_solved_without_warnings():
+    mdp = GridMDP(3, 3)
+    reward = torch.zeros(2, 3, 3, dtype=torch.float64)
+    reward[0] = -1e4
+    reward[0, 0, 0] = 0.0  # exp(r - max r) is 0 everywhere but in cell 0, so Y_1 is 0 at the start cell 7
+    with np.errstate(divide="raise", invalid="raise", over="raise"):
+        visits = soft_visitation(mdp, reward, [7, 7], [1, 3])
+        values = soft_log_partition(mdp, reward, [7, 7], [1, 3])
+    np.testing.assert_allclose(visits.numpy(), soft_visitation(mdp, reward, [7, 7], [1, 3], domain="log").numpy(),
+                               atol=1e-12)
+    assert torch.isfinite(values).all() and float(values[0]) == pytest.approx(-2e4 + np.log(5))
