@@ -47,12 +47,12 @@ class _ExpSolve:
         self.top = r.max(1)
         e = np.exp(r - self.top[:, None])
         self.e_min = e.min(1)
-        blocks = np.arange(batch)[:, None]
-        indptr = np.append((counts.indptr[:-1] + counts.nnz * blocks).ravel(), batch * counts.nnz)
-        indices = (counts.indices + n * blocks).ravel()
-        data = (counts.data * e[:, counts.indices]).ravel()
-        self.m = scipy.sparse.csr_matrix((data, indices, indptr), shape=(batch * n, batch * n))
+        blocks = np.arange(batch, dtype=np.int64)[:, None]
+        self.indptr = np.append((counts.indptr[:-1] + counts.nnz * blocks).ravel(), batch * counts.nnz)
+        self.indices = (counts.indices + n * blocks).ravel()
+        self.data = (counts.data * e[:, counts.indices]).ravel()  # M's CSR arrays
         self.shape = (batch, n)
+        self._matrix: scipy.sparse.csr_matrix | None = None
         # Y and the forward pass's q in one block: one allocation, which the allocator reuses from call to call
         self._tables = np.empty((2, t_max + 1, batch * n))
         self.y = self._tables[0]
@@ -62,14 +62,13 @@ class _ExpSolve:
             self.product(self.y[k - 1], self.y[k])
 
     def product(self, x: np.ndarray, out: np.ndarray, transposed: bool = False) -> None:
-        """out += M x (or M^T x)."""
-        m, size = self.m, len(x)
-        if csr_matvec is None:
-            out += (m.T if transposed else m) @ x
-        elif transposed:  # M^T in CSC form has M's CSR arrays
-            csc_matvec(size, size, m.indptr, m.indices, m.data, x, out)
-        else:
-            csr_matvec(size, size, m.indptr, m.indices, m.data, x, out)
+        """out += M x (or M^T x, which in CSC form has M's CSR arrays)."""
+        if csr_matvec is not None:
+            (csc_matvec if transposed else csr_matvec)(len(x), len(x), self.indptr, self.indices, self.data, x, out)
+            return
+        if self._matrix is None:
+            self._matrix = scipy.sparse.csr_matrix((self.data, self.indices, self.indptr), shape=(len(x), len(x)))
+        out += (self._matrix.T if transposed else self._matrix) @ x
 
     def exact(self, horizons: np.ndarray) -> np.ndarray:
         """Which maps kept e and every Y_k of their own horizon at or above TINY [B] (bool)."""
