@@ -44,15 +44,10 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from solonav.irl.config import TrainConfig  # noqa: E402
-from solonav.irl.medirl import (  # noqa: E402
-    SampleBatch,
-    discounted_returns,
-    distinct_pairs,
-    medirl_loss,
-    ranking_loss,
-)
+from solonav.irl.medirl import SampleBatch, medirl_loss  # noqa: E402
 from solonav.irl.reward_net import RewardNet, RewardNetConfig  # noqa: E402
 from solonav.irl.samples import DemoSample  # noqa: E402
+from solonav.irl.train import batch_sampler, train_step  # noqa: E402
 from solonav.mdp import GridMDP, expected_svf, soft_value_iteration  # noqa: E402
 
 try:
@@ -114,39 +109,25 @@ def toy_samples(size: int, lengths: tuple[int, int], n: int, seed: int) -> list[
     return out
 
 
-def draw_members(pairs: np.ndarray, pairs_per_step: int, seed: int, step: int) -> tuple[np.ndarray, np.ndarray]:
-    """The draw of ``train``: pairs from a generator seeded by (seed, step); the distinct samples and the index."""
-    rng = np.random.default_rng([seed, step])
-    chosen = pairs[rng.integers(len(pairs), size=pairs_per_step)]
-    members, inverse = np.unique(chosen.reshape(-1), return_inverse=True)
-    return members, inverse
+def drawn_members(draw, seed: int, step: int) -> np.ndarray:
+    """The samples ``train`` draws at ``step`` (its generator seeded by (seed, step))."""
+    return draw(np.random.default_rng([seed, step]))[0]
 
 
 # ----------------------------------------------------------------------------------------------- ours
 
 def our_step_fn(samples: list[DemoSample], mdp: GridMDP, net: RewardNet, config: TrainConfig):
-    """The body of the training loop in ``solonav.irl.train.train`` (without logging and checkpoints)."""
+    """The body of the training loop in ``solonav.irl.train.train`` (:func:`~solonav.irl.train.train_step`,
+    without logging and checkpoints)."""
     succ = mdp.successors_torch()
-    pairs = distinct_pairs(np.array([s.svcr for s in samples]))
+    draw, _ = batch_sampler(samples, config)
     optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    weight = config.ranking_weight if config.ranking else 0.0
     state = {"step": 0}
 
     def step() -> float:
-        members, inverse = draw_members(pairs, config.pairs_per_step, config.seed, state["step"])
+        row = train_step(net, optimizer, mdp, samples, draw, state["step"], config, succ)
         state["step"] += 1
-        batch = SampleBatch.from_samples([samples[k] for k in members])
-        reward = net(batch.features)
-        loss_medirl, _ = medirl_loss(mdp, reward, batch, succ)
-        returns = discounted_returns(reward, batch, config.return_gamma)
-        idx = torch.from_numpy(inverse.reshape(-1, 2))
-        loss_rank = ranking_loss(returns[idx[:, 0]], returns[idx[:, 1]], batch.svcr[idx[:, 0]],
-                                 batch.svcr[idx[:, 1]])
-        loss = loss_medirl + weight * loss_rank
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        return loss.item()
+        return row["loss"]
 
     return step
 
@@ -215,12 +196,12 @@ def imitation_gradient(net, demos: list[Demo]) -> None:
 
 def imitation_step_fn(samples, demos: list[Demo], net, config: TrainConfig):
     """MEDIRL through imitation: the drawn pairs' members, one MDP at a time, one Adam step for the batch."""
-    pairs = distinct_pairs(np.array([s.svcr for s in samples]))
+    draw, _ = batch_sampler(samples, config)
     optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     state = {"step": 0}
 
     def step() -> None:
-        members, _ = draw_members(pairs, config.pairs_per_step, config.seed, state["step"])
+        members = drawn_members(draw, config.seed, state["step"])
         state["step"] += 1
         optimizer.zero_grad()
         imitation_gradient(net, [demos[k] for k in members])
@@ -231,13 +212,13 @@ def imitation_step_fn(samples, demos: list[Demo], net, config: TrainConfig):
 
 def mceirl_train_step_fn(samples, demos: list[Demo], net, config: TrainConfig):
     """``MCEIRL._train_step`` unchanged (its own horizon = T, one Adam step per demonstration)."""
-    pairs = distinct_pairs(np.array([s.svcr for s in samples]))
+    draw, _ = batch_sampler(samples, config)
     algo = mce_irl.MCEIRL(demos[0].demo_om, demos[0].env_count, net, rng=np.random.default_rng(0),
                           optimizer_kwargs={"lr": config.lr, "weight_decay": config.weight_decay}, log_interval=None)
     state = {"step": 0}
 
     def step() -> None:
-        members, _ = draw_members(pairs, config.pairs_per_step, config.seed, state["step"])
+        members = drawn_members(draw, config.seed, state["step"])
         state["step"] += 1
         for k in members:
             algo.env, algo.demo_state_om = demos[k].env_count, demos[k].demo_om
@@ -319,7 +300,6 @@ def measure_grid(size: int, res: float, lengths: tuple[int, int], repeats: int) 
             return CellMLPRewardNet(net0, space.observation_space, space.action_space)
 
         row["alignment"] = check_alignment(mdp, samples, demos, net0, their_net())
-    pairs_all = distinct_pairs(np.array([s.svcr for s in samples]))
     for pairs in PAIRS_PER_STEP:
         config = TrainConfig(pairs_per_step=pairs)
         ours_calls = max(1, repeats // 4)  # our steps per round; imitation's as many at 3 x 3, else one
@@ -339,8 +319,8 @@ def measure_grid(size: int, res: float, lengths: tuple[int, int], repeats: int) 
         if demos is not None:
             run["ratio"] = run["ours_steps_per_s"] / run["imitation_steps_per_s"]
             run["ratio_medirl_only"] = run["ours_medirl_only_steps_per_s"] / run["imitation_steps_per_s"]
-        run["demos_per_step_mean"] = float(np.mean([len(draw_members(pairs_all, pairs, base.seed, k)[0])
-                                                    for k in range(20)]))
+        draw, _ = batch_sampler(samples, config)
+        run["demos_per_step_mean"] = float(np.mean([len(drawn_members(draw, base.seed, k)) for k in range(20)]))
         row["runs"].append(run)
     return row
 

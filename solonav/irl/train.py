@@ -119,6 +119,23 @@ def _ranking_term(reward: torch.Tensor, batch: SampleBatch, places: np.ndarray |
     return ranking_loss(returns[idx[:, 0]], returns[idx[:, 1]], batch.svcr[idx[:, 0]], batch.svcr[idx[:, 1]])
 
 
+def train_step(net: RewardNet, optimizer: torch.optim.Optimizer, mdp: GridMDP, samples: list, draw: Draw,
+               step: int, config: TrainConfig, successors: torch.Tensor | None = None) -> dict:
+    """One training step (the body of :func:`train`'s loop): the batch drawn from a generator seeded by
+    (seed, step), the MEDIRL and ranking terms, one optimizer step; the step's row of the log."""
+    members, places = draw(np.random.default_rng([config.seed, step]))
+    batch = SampleBatch.from_samples([samples[k] for k in members])
+    reward = net(batch.features)
+    loss_medirl, _ = medirl_loss(mdp, reward, batch, successors)
+    loss_rank = _ranking_term(reward, batch, places, config.return_gamma)
+    weight = config.ranking_weight if config.ranking else 0.0
+    loss = t_medirl_loss(loss_medirl, loss_rank, reward, weight, config.ranking_gradient)
+    optimizer.zero_grad()
+    loss.backward()
+    optimizer.step()
+    return {"step": step + 1, "loss": loss.item(), "medirl": loss_medirl.item(), "ranking": loss_rank.item()}
+
+
 def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: TrainConfig,
           out: str | Path | None = None, *, data_digest: str = "", command: str = "", resume: bool = False,
           progress: bool = True, tensorboard: str | Path | None = None) -> TrainResult:
@@ -143,21 +160,11 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
     start_step, log = 0, []
     if resume and ckpt_path is not None and ckpt_path.exists():
         start_step, log = checkpoint.load_checkpoint(ckpt_path, net, optimizer, config, data_digest)
-    weight = config.ranking_weight if config.ranking else 0.0
     report = checkpoint.Reporter(config.steps, start_step, tensorboard, progress,
                                  "T-MEDIRL" if config.ranking else "MEDIRL")
     t0 = time.perf_counter()
     for step in range(start_step, config.steps):
-        members, places = draw(np.random.default_rng([config.seed, step]))
-        batch = SampleBatch.from_samples([train_samples[k] for k in members])
-        reward = net(batch.features)
-        loss_medirl, _ = medirl_loss(mdp, reward, batch, succ)
-        loss_rank = _ranking_term(reward, batch, places, config.return_gamma)
-        loss = t_medirl_loss(loss_medirl, loss_rank, reward, weight, config.ranking_gradient)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        row = {"step": step + 1, "loss": loss.item(), "medirl": loss_medirl.item(), "ranking": loss_rank.item()}
+        row = train_step(net, optimizer, mdp, train_samples, draw, step, config, succ)
         if val_batch is not None and ((step + 1) % config.eval_every == 0 or step + 1 == config.steps):
             row.update(_prefixed(evaluate(net, mdp, val_batch, config.return_gamma)))
         log.append(row)
@@ -171,7 +178,7 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
     if val_batch is not None:
         metrics.update(_prefixed(evaluate(net, mdp, val_batch, config.return_gamma)))
     if out is not None:
-        _finish(Path(out), net, spec, config, metrics, log, data_digest, command)
+        _finish(Path(out), ckpt_path, net, spec, config, metrics, log, data_digest, command)
     return TrainResult(net, metrics, log)
 
 
@@ -179,11 +186,10 @@ def _prefixed(figures: dict) -> dict:
     return {f"val_{k}": v for k, v in figures.items()}
 
 
-def _finish(out: Path, net: RewardNet, spec: FeatureSpec, config: TrainConfig, metrics: dict, log: list[dict],
-            digest: str, command: str) -> None:
+def _finish(out: Path, ckpt_path: Path, net: RewardNet, spec: FeatureSpec, config: TrainConfig, metrics: dict,
+            log: list[dict], digest: str, command: str) -> None:
     """The model file and its record, the metrics log beside it; the checkpoint goes."""
     save_reward_model(out, net, spec, config=config, metrics=metrics, data_digest=digest, command=command)
     checkpoint.write_log(out.with_suffix(".csv"), log)
-    ckpt_path = Path(f"{out}.ckpt")
     if ckpt_path.exists():
         ckpt_path.unlink()
