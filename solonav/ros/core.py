@@ -184,12 +184,6 @@ class PeopleIds:
     def __len__(self) -> int:
         return len(self._ids)
 
-    def name_of(self, person_id: int) -> str:
-        for name, value in self._ids.items():
-            if value == person_id:
-                return name
-        raise KeyError(person_id)
-
 
 def no_people() -> PeopleTracks:
     """Nobody tracked."""
