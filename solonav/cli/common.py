@@ -17,6 +17,21 @@ from solonav.utils.validation import ConfigError
 SPLITS = ("val", "test", "train")
 
 
+def add_world_args(p: argparse.ArgumentParser) -> None:
+    """The options :func:`world_config` reads (and the scenario's --humans), for every command that builds a world;
+    each command adds its own --split and how the robot's visibility is chosen."""
+    from solonav.sim.humans import HUMAN_POLICIES
+    from solonav.sim.scenarios import SCENARIOS
+
+    p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
+    p.add_argument("--humans", type=int, default=None, help="number of people (scenario default otherwise)")
+    p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
+    p.add_argument("--human-policy", choices=sorted(HUMAN_POLICIES), default=None)
+    p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
+    p.add_argument("--time-limit", type=float, default=None,
+                   help="episode time limit (s); default CrowdNav's 25 s, longer for long crossings (the hall: 55 s)")
+
+
 def world_config(args: argparse.Namespace):
     """A WorldConfig from --config (YAML) and the command-line overrides, as the scenario needs it: its crowd model
     (unless --human-policy) and, unless --time-limit or the config file sets one, a time limit long enough for its

@@ -16,20 +16,13 @@ CASE_SPLITS = ("train", "val", "test")
 
 
 def _add_world_args(p: argparse.ArgumentParser) -> None:
-    from solonav.sim.humans import HUMAN_POLICIES
-    from solonav.sim.scenarios import SCENARIOS
+    from solonav.cli.common import add_world_args
 
-    p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
+    add_world_args(p)
     p.add_argument("--split", default="train", choices=CASE_SPLITS,
                    help="which CrowdNav cases (seeds val 0+i, test 1000+i, train 2000+i)")
-    p.add_argument("--humans", type=int, default=None, help="number of people (scenario default otherwise)")
     p.add_argument("--invisible", action="store_true",
                    help="the people do not see the robot (then they never react to it: no disturbance signal)")
-    p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
-    p.add_argument("--human-policy", choices=sorted(HUMAN_POLICIES), default=None)
-    p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
-    p.add_argument("--time-limit", type=float, default=None,
-                   help="episode time limit (s); default CrowdNav's 25 s, longer for long crossings (the hall)")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the dataset's train/val/test assignment")
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solonav.cli.common import SPLITS, run_command
+from solonav.cli.common import SPLITS, add_world_args, run_command
 from solonav.cli.common import point as _point
 from solonav.cli.common import world_config as _world_config  # the name the commands and tests use
 from solonav.utils.validation import ConfigError
@@ -57,27 +57,19 @@ def _specs(args: argparse.Namespace):
 
 def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     from solonav.policies import POLICIES
-    from solonav.sim.humans import HUMAN_POLICIES
-    from solonav.sim.scenarios import SCENARIOS
 
     p.add_argument("--policy", default="orca", choices=sorted(POLICIES), help="robot policy")
-    p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
+    add_world_args(p)
     p.add_argument("--split", default="test", choices=SPLITS, help="CrowdNav seeds: val 0+i, test 1000+i, train 2000+i")
     p.add_argument("--episodes", type=int, default=episodes,
                    help=f"number of cases, from --start (at most {MAX_EPISODES}; val has 100, test 500)")
     p.add_argument("--start", type=int, default=0, help="first case index")
-    p.add_argument("--humans", type=int, default=None, help="number of humans (scenario default otherwise)")
     p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
     p.add_argument("--safety-space", type=float, default=None, help="ORCA robot safety space (m)")
     p.add_argument("--model", default=None,
                    help="reward model (solo policies) or value network (sarl, lstm-rl, cadrl; default: shipped)")
     p.add_argument("--lookahead", choices=("cv", "oracle"), default=None,
                    help="value networks: humans at constant velocity (default) or CrowdNav's simulator oracle")
-    p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
-    p.add_argument("--human-policy", choices=sorted(HUMAN_POLICIES), default=None)
-    p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
-    p.add_argument("--time-limit", type=float, default=None,
-                   help="episode time limit (s); default CrowdNav's 25 s, longer for long crossings (the hall: 55 s)")
 
 
 def cmd_eval(args: argparse.Namespace) -> int:

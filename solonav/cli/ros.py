@@ -54,9 +54,7 @@ def _picture(args: argparse.Namespace) -> int:
 
 def register(sub) -> None:
     """Add the ``ros`` command group to the ``solonav`` parser."""
-    from solonav.cli.common import SPLITS, point
-    from solonav.sim.humans import HUMAN_POLICIES
-    from solonav.sim.scenarios import SCENARIOS
+    from solonav.cli.common import SPLITS, add_world_args, point
 
     ros = sub.add_parser("ros", help="ROS 1 nodes: the SoLo planner, the simulator, the global planner, a map server")
     group = ros.add_subparsers(dest="ros_command", required=True)
@@ -65,16 +63,11 @@ def register(sub) -> None:
     p.set_defaults(func=_planner)
 
     p = group.add_parser("sim", help="the crowd simulator as a ROS robot (/scan, /odom, /people, /clock; /cmd_vel)")
-    p.add_argument("--scenario", default="circle_crossing", choices=sorted(SCENARIOS))
+    add_world_args(p)
     p.add_argument("--split", default="test", choices=SPLITS)
     p.add_argument("--index", type=int, default=0, help="first case index")
     p.add_argument("--episodes", type=int, default=1, help="cases run one after another from --index")
-    p.add_argument("--humans", type=int, default=None)
     p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
-    p.add_argument("--kinematics", choices=("holonomic", "unicycle"), default="holonomic")
-    p.add_argument("--human-policy", choices=sorted(HUMAN_POLICIES), default=None)
-    p.add_argument("--config", default=None, help="YAML file of WorldConfig fields")
-    p.add_argument("--time-limit", type=float, default=None)
     p.add_argument("--map", default=None,
                    help="map_server YAML: roam its map with --humans social-force people from --start; goals come "
                         "through ROS (the global planner, RViz) and the episode runs until a collision or shutdown")
