@@ -13,7 +13,7 @@ Names are imported on first use, so ``import solonav.irl.svcr`` loads neither to
 
 from __future__ import annotations
 
-import importlib
+from solonav.utils.lazy import lazy_exports
 
 _EXPORTS = {
     "RewardNet": "reward_net", "RewardNetConfig": "reward_net",
@@ -26,10 +26,5 @@ _EXPORTS = {
     "SVCRConfig": "svcr",
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f"solonav.irl.{_EXPORTS[name]}"), name)
-    raise AttributeError(f"module 'solonav.irl' has no attribute {name!r}")
+__getattr__, __dir__, __all__ = lazy_exports(globals(), {name: f"solonav.irl.{module}"
+                                                         for name, module in _EXPORTS.items()})

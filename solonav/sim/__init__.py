@@ -7,8 +7,7 @@ layers read the sensors' helpers without the crowd simulator. ``from solonav.sim
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from solonav.utils.lazy import lazy_exports
 
 _LAZY = {
     "solonav.sim.humans": ("HUMAN_POLICIES",),
@@ -19,20 +18,5 @@ _LAZY = {
     "solonav.sim.world": ("EpisodeInfo", "Event", "HumanConfig", "Observation", "StepResult", "Trajectory", "World",
                           "WorldConfig"),
 }
-_MODULE_OF = {name: module for module, names in _LAZY.items() for name in names}
-
-__all__ = sorted(_MODULE_OF)
-
-
-def __getattr__(name: str) -> Any:
-    """Import the module that defines ``name`` on first use and keep the name here."""
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_exports(globals(), {name: module for module, names in _LAZY.items()
+                                                         for name in names})
