@@ -83,3 +83,70 @@ def plan_on_grid(reward: np.ndarray, start: tuple[int, int], *, horizon: int | N
             break
         path.append(best)
     return GridPlan(values, path)
+
+
+def reward_to_cost(reward: np.ndarray, step_cost: float) -> np.ndarray:
+    """Each cell's cost of entering it: its reward's shortfall from the map's best, in units of the map's spread,
+    plus ``step_cost`` ((max r - r) / std r + step_cost; ``step_cost`` alone on a flat map).
+
+    Adding a constant to the reward or multiplying it by a positive factor leaves the cost unchanged, so a plan
+    on it cannot depend on the reward's level, which maximum-entropy IRL never pins down.
+    """
+    r = np.asarray(reward, dtype=float)
+    spread = float(r.std())
+    shortfall = (r.max() - r) / spread if spread > 1e-12 * max(1.0, float(np.abs(r).max())) else np.zeros_like(r)
+    return shortfall + step_cost
+
+
+def plan_to_exit(reward: np.ndarray, start: tuple[int, int], exits: np.ndarray, *, step_cost: float = 0.5,
+                 exit_cost: np.ndarray | None = None, diagonals: bool = False) -> GridPlan:
+    """The cheapest cell path from ``start`` to any exit cell on the cost :func:`reward_to_cost` derives from
+    ``reward`` (the start cell is free; each cell entered costs its cost, a diagonal move sqrt(2) step costs).
+
+    ``exits``: a boolean [H, W] mask of absorbing cells (the goal's cell, or the grid's edge toward it);
+    ``exit_cost``: what leaving through each exit still costs (e.g. the straight-line rest of the way at the step
+    cost; default 0). ``values`` holds one map, each cell's cost to go (lower is better). Ties prefer the action
+    order up, down, left, right[, diagonals]; an unreachable exit set gives the one-cell path.
+    """
+    r = np.asarray(reward, dtype=float)
+    if r.ndim != 2:
+        raise ConfigError(f"reward must be a 2-D map, got shape {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ConfigError("reward contains NaN or infinite values")
+    h, w = r.shape
+    if not (0 <= start[0] < h and 0 <= start[1] < w):
+        raise ConfigError(f"start cell {start} is outside the {h} x {w} grid")
+    exits = np.asarray(exits, dtype=bool)
+    if exits.shape != r.shape or not exits.any():
+        raise ConfigError(f"exits must be a non-empty boolean mask of shape {r.shape}, got shape {exits.shape} "
+                          f"with {int(exits.sum())} exit cells")
+    if not (np.isfinite(step_cost) and step_cost > 0):
+        raise ConfigError(f"step_cost must be positive, got {step_cost!r}")
+    rest = np.zeros((h, w)) if exit_cost is None else np.asarray(exit_cost, dtype=float)
+    cost = reward_to_cost(r, 0.0)
+    moves = [(dr, dc, step_cost * float(np.hypot(dr, dc))) for _, dr, dc in (ACTIONS_8 if diagonals else ACTIONS_4)
+             if (dr, dc) != (0, 0)]
+    leave = np.where(exits, cost + step_cost + rest, np.inf)  # entering an exit cell, then leaving the grid
+    to_go = leave.copy()
+    pad = np.full((h + 2, w + 2), np.inf)
+    for _ in range(h * w):  # Bellman-Ford on the grid: converges in at most (cells - 1) sweeps
+        pad[1:-1, 1:-1] = to_go
+        through = np.full((h, w), np.inf)
+        for dr, dc, move in moves:
+            np.minimum(through, pad[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] + move, out=through)
+        updated = np.minimum(leave, cost + through)
+        if np.array_equal(updated, to_go):
+            break
+        to_go = updated
+    path = [(int(start[0]), int(start[1]))]
+    while not (exits[path[-1]] and to_go[path[-1]] == leave[path[-1]]) and len(path) <= h * w:
+        row, col = path[-1]
+        best, best_cost = None, np.inf
+        for dr, dc, move in moves:
+            rr, cc = row + dr, col + dc
+            if 0 <= rr < h and 0 <= cc < w and to_go[rr, cc] + move < best_cost:
+                best, best_cost = (rr, cc), to_go[rr, cc] + move
+        if best is None or not np.isfinite(best_cost):
+            break
+        path.append(best)
+    return GridPlan(to_go[None], path)

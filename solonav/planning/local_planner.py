@@ -9,7 +9,7 @@ greedy cell path, and steers toward a point on it with the PID controller; the s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +18,11 @@ from solonav.features import FeatureInput, FeatureStack, SocialDistanceLayer, in
 from solonav.features.stack import FeatureSpec
 from solonav.irl.model import load_reward_model
 from solonav.irl.reward_net import NumpyRewardFunction, RewardNet
-from solonav.mdp.planning import GridPlan, plan_on_grid
+from solonav.mdp.planning import GridPlan, plan_on_grid, plan_to_exit
 from solonav.planning.controller import Controller, ControllerConfig
 from solonav.planning.safety import SafetyConfig, safe_command
 from solonav.sim.world import EpisodeInfo, Observation
-from solonav.utils.validation import ConfigError, check_in
+from solonav.utils.validation import ConfigError, check_in, check_positive
 
 MODELS = Path(__file__).resolve().parents[1] / "data" / "models"
 DEFAULT_MODELS = {"solo": MODELS / "solo_tdirl.pt", "solo-dirl": MODELS / "solo_dirl.pt"}
@@ -33,12 +33,16 @@ class LocalPlannerConfig:
     frame: str = "waypoint"  # the grid faces the next waypoint ("waypoint") or the robot's heading ("heading")
     lookahead: int = 2  # the local target is the path cell this many cells ahead (or the path's end)
     goal_tolerance: float | None = None  # within this of the goal, steer at the goal itself (default: one cell)
+    objective: str = "exit"  # "exit": cheapest path to the grid's far edge (or the goal's cell); "horizon": old
+    step_cost: float = 0.5  # "exit": each move's cost, in reward standard deviations (docs/planning.md)
     use_tracker: bool = True
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
     def __post_init__(self) -> None:
         check_in("planner.frame", self.frame, ("waypoint", "heading"))
+        check_in("planner.objective", self.objective, ("exit", "horizon"))
+        check_positive("planner.step_cost", self.step_cost)
         if not isinstance(self.lookahead, int) or self.lookahead < 1:
             raise ConfigError(f"planner.lookahead must be a positive integer, got {self.lookahead!r}")
 
@@ -112,6 +116,8 @@ class SoloPlanner:
         self.waypoints: np.ndarray | None = None
         self.info: EpisodeInfo | None = None
         self.last: PlanStep | None = None
+        self.steps = 0  # this episode's act calls, and how many of their commands the safety check changed
+        self.safety_overrides = 0
 
     @classmethod
     def from_file(cls, path: str | Path | None = None, name: str = "solo", **kwargs) -> SoloPlanner:
@@ -129,6 +135,7 @@ class SoloPlanner:
 
     def reset(self, info: EpisodeInfo) -> None:
         self.info = info
+        self.steps = self.safety_overrides = 0
         self.controller.reset()
         if self.predictor is not None and hasattr(self.predictor, "reset"):
             self.predictor.reset()
@@ -162,7 +169,7 @@ class SoloPlanner:
                                          use_tracker=self.config.use_tracker)
         features = self.stack.compute(inputs)
         reward = self.reward_fn(features)
-        plan = plan_on_grid(reward, self.grid.robot_cell)
+        plan = self._plan(reward, inputs.pose, waypoints[0])
         cells = np.array(plan.path)
         k = min(self.config.lookahead, len(cells) - 1)
         target = inputs.pose.to_world(self.grid.cell_to_local(cells[k]))
@@ -173,7 +180,28 @@ class SoloPlanner:
         command = self.controller.command(robot, target, self.info.robot, self.info.time_step)
         report = safe_command(command, observation, self.info.time_step, self.config.safety)
         self.last = PlanStep(features, reward, plan, target, yaw, report.reason, inputs)
+        self.steps += 1
+        self.safety_overrides += report.command != command
         return report.command
+
+    def episode_stats(self) -> dict[str, int]:
+        """This episode's figures that only the policy knows: steps and safety-check overrides so far."""
+        return {"policy_steps": self.steps, "safety_overrides": self.safety_overrides}
+
+    def _plan(self, reward: np.ndarray, pose, waypoint: np.ndarray) -> GridPlan:
+        """The cell path on this step's reward map, by the configured objective."""
+        if self.config.objective == "horizon":
+            return plan_on_grid(reward, self.grid.robot_cell)
+        grid = self.grid
+        exits = np.zeros(grid.shape, dtype=bool)
+        cell = grid.local_to_cell(pose.to_local(waypoint[None]))[0]
+        if grid.inside(cell[None])[0]:
+            exits[tuple(cell)] = True
+        else:
+            exits[0] = True  # the far edge: the grid faces the waypoint
+        rest = np.linalg.norm(grid.cell_centers_world(pose) - waypoint, axis=-1) / grid.resolution
+        return plan_to_exit(reward, grid.robot_cell, exits, step_cost=self.config.step_cost,
+                            exit_cost=self.config.step_cost * rest.reshape(grid.shape))
 
     def social_distances(self, inputs: FeatureInput) -> np.ndarray:
         """Each person's resilient social distance (m, equation 7) as this planner's social layer sees them."""
@@ -183,20 +211,30 @@ class SoloPlanner:
         return SocialDistanceLayer().social_distances(inputs)
 
 
-def solo_policy(model: str | Path | None = None, *, learned_prediction: bool = False, **kwargs) -> SoloPlanner:
+def _config(safety: bool, config: LocalPlannerConfig | None) -> LocalPlannerConfig:
+    config = config or LocalPlannerConfig()
+    if safety == config.safety.enabled:
+        return config
+    return replace(config, safety=replace(config.safety, enabled=safety))
+
+
+def solo_policy(model: str | Path | None = None, *, learned_prediction: bool = False, safety: bool = True,
+                config: LocalPlannerConfig | None = None, **kwargs) -> SoloPlanner:
     """The ``solo`` policy: SoLo T-DIRL, the shipped T-MEDIRL model unless ``model`` is given.
 
     ``learned_prediction`` feeds the predicted-trajectory layer with the shipped trajectory predictor instead of
-    constant velocity (the shipped reward models were trained with constant-velocity features).
+    constant velocity (the shipped reward models were trained with constant-velocity features); ``safety=False``
+    switches the safety check off (``--no-safety``), to measure what the learned reward does on its own.
     """
     if learned_prediction:
         kwargs["predictor"] = TrackPredictor()
-    return SoloPlanner.from_file(model, name="solo", **kwargs)
+    return SoloPlanner.from_file(model, name="solo", config=_config(safety, config), **kwargs)
 
 
-def solo_dirl_policy(model: str | Path | None = None, **kwargs) -> SoloPlanner:
+def solo_dirl_policy(model: str | Path | None = None, *, safety: bool = True,
+                     config: LocalPlannerConfig | None = None, **kwargs) -> SoloPlanner:
     """The ``solo-dirl`` policy: SoLo DIRL, the shipped MEDIRL model unless ``model`` is given."""
-    return SoloPlanner.from_file(model, name="solo-dirl", **kwargs)
+    return SoloPlanner.from_file(model, name="solo-dirl", config=_config(safety, config), **kwargs)
 
 
 __all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "TrackPredictor", "solo_dirl_policy",
