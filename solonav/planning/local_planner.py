@@ -101,16 +101,19 @@ class PlanStep:
 class SoloPlanner:
     """A robot policy (``act(observation) -> command``) driven by a learned reward on the local grid."""
 
-    def __init__(self, net: RewardNet, spec: FeatureSpec, config: LocalPlannerConfig | None = None,
-                 name: str = "solo", predictor=None) -> None:
+    def __init__(self, net: RewardNet | None, spec: FeatureSpec, config: LocalPlannerConfig | None = None,
+                 name: str = "solo", predictor=None, reward_fn=None) -> None:
+        """``net``: the learned reward; or ``reward_fn`` (features (C, H, W) -> reward (H, W)) with ``net`` None."""
         self.name = name
         self.config = config or LocalPlannerConfig()
-        if net.config.in_channels != len(spec.channels):
+        if (net is None) == (reward_fn is None):
+            raise ConfigError(f"the {name} planner needs exactly one of a reward network and a reward function")
+        if net is not None and net.config.in_channels != len(spec.channels):
             raise ConfigError(f"the {name} model's reward network takes {net.config.in_channels} channels but its "
                               f"feature spec has {len(spec.channels)}: {list(spec.channels)}")
         self.stack = FeatureStack.from_spec(spec)  # the model's own layers and parameters, by name
         self.grid = self.stack.grid
-        self.reward_fn = NumpyRewardFunction(net)
+        self.reward_fn = NumpyRewardFunction(net) if net is not None else reward_fn
         self.controller = Controller(self.config.controller)
         self.predictor = predictor
         self.waypoints: np.ndarray | None = None
