@@ -3,8 +3,8 @@
 A policy is anything with ``reset(info)`` and ``act(observation) -> command`` (:class:`solonav.sim.policy.RobotPolicy`).
 Each one is registered once in :data:`POLICIES` (lazily, as ``"module:attribute"``, so listing them imports no torch)
 with the options it takes: a map from the option's name on the command line (``--safety-space`` is
-``safety_space``) to the keyword its constructor takes, and the options it cannot do without. The command line reads
-these declarations; nothing else knows which policy takes what.
+``safety_space``; ``--no-safety`` gives ``safety`` = False) to the keyword its constructor takes, and the options it
+cannot do without. The command line reads these declarations; nothing else knows which policy takes what.
 
 A factory is a picklable ``functools.partial``, so worker processes build their own policy.
 """
@@ -27,10 +27,13 @@ POLICIES.register("orca", "solonav.baselines.orca:ORCARobot", options={"safety_s
 POLICIES.register("straight", "solonav.baselines.straight:StraightToGoal", description="straight at the goal")
 POLICIES.register("social-force", "solonav.baselines.social_force_robot:SocialForceRobot",
                   description="a social-force robot among the people")
-POLICIES.register("solo", "solonav.planning.local_planner:solo_policy", options={"model": "model"},
+_SOLO_OPTIONS = {"model": "model", "safety": "safety"}
+POLICIES.register("solo", "solonav.planning.local_planner:solo_policy", options=_SOLO_OPTIONS,
                   description="SoLo T-DIRL: the shipped T-MEDIRL reward model, or --model")
-POLICIES.register("solo-dirl", "solonav.planning.local_planner:solo_dirl_policy", options={"model": "model"},
+POLICIES.register("solo-dirl", "solonav.planning.local_planner:solo_dirl_policy", options=_SOLO_OPTIONS,
                   description="SoLo DIRL: the shipped MEDIRL reward model, or --model")
+POLICIES.register("solo-handset", "solonav.planning.handset:handset_policy", options={"safety": "safety"},
+                  description="the SoLo planner on a hand-set linear cost of the T-DIRL model's layers")
 POLICIES.register("crowdnav-rl", "solonav.baselines.crowdnav_rl:value_network_policy",
                   options={"model": "weights"}, required=("model",),
                   description="a CADRL / LSTM-RL / SARL value network from --model")
@@ -40,6 +43,16 @@ POLICIES.register("lstm-rl", "solonav.baselines.crowdnav_rl:lstm_rl_policy", opt
                   description="LSTM-RL, the shipped weights")
 POLICIES.register("cadrl", "solonav.baselines.crowdnav_rl:cadrl_policy", options=_VALUE_OPTIONS,
                   description="CADRL, the shipped weights")
+
+
+NEGATED_FLAGS = {"safety": "--no-safety"}
+"""Options given on the command line by their negation (``--no-safety`` gives ``safety=False``)."""
+
+
+def option_flag(option: str) -> str:
+    """The command-line flag that gives ``option`` (``safety_space``: ``--safety-space``; ``safety``:
+    ``--no-safety``), for messages."""
+    return NEGATED_FLAGS.get(option, f"--{option.replace('_', '-')}")
 
 
 def policy_class(name: str) -> Callable[..., RobotPolicy]:
@@ -57,12 +70,12 @@ def policy_options(name: str, given: Mapping[str, Any]) -> dict[str, Any]:
             continue
         if option not in declared:
             takers = [p for p in POLICIES.names() if option in POLICIES.info(p).get("options", {})]
-            raise ConfigError(f"--{option.replace('_', '-')} applies to the {', '.join(takers)} policies only, "
+            raise ConfigError(f"{option_flag(option)} applies to the {', '.join(takers)} policies only, "
                               f"not {name!r}")
         options[declared[option]] = value
     for option in POLICIES.info(name).get("required", ()):
         if given.get(option) is None:
-            raise ConfigError(f"--{option.replace('_', '-')} is required for {name} "
+            raise ConfigError(f"{option_flag(option)} is required for {name} "
                               f"({POLICIES.info(name).get('description', name)})")
     return options
 

@@ -24,7 +24,7 @@ def _policy_options(args: argparse.Namespace) -> dict:
     if model is not None and not Path(model).is_file():
         raise ConfigError(f"--model: no such file {model!r}")
     given = {"lookahead": getattr(args, "lookahead", None), "safety_space": getattr(args, "safety_space", None),
-             "model": model}
+             "model": model, "safety": False if getattr(args, "no_safety", False) else None}
     return policy_options(args.policy, given)
 
 
@@ -70,6 +70,8 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
                    help="reward model (solo policies) or value network (sarl, lstm-rl, cadrl; default: shipped)")
     p.add_argument("--lookahead", choices=("cv", "oracle"), default=None,
                    help="value networks: humans at constant velocity (default) or CrowdNav's simulator oracle")
+    p.add_argument("--no-safety", action="store_true",
+                   help="solo policies: switch the safety check off (what the learned reward does on its own)")
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -90,6 +92,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
                    plan_time_ms=1000 * sum(r.plan_time for r in results) / len(results), wall_time_s=wall)
     if args.safety_space is not None:
         summary["safety_space"] = args.safety_space
+    if args.no_safety:
+        summary["safety"] = False
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

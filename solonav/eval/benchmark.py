@@ -37,12 +37,15 @@ from solonav.utils.validation import ConfigError, check_in
 
 SETTINGS = ("visible", "invisible")
 SCENARIOS = ("circle_crossing", "square_crossing")
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: episode lines carry invasions_authors and safety_overrides
+KINEMATICS = ("holonomic", "unicycle")
 
 
 @dataclass(frozen=True)
 class Method:
-    """A benchmarked method: a display name, a ``solonav.policies`` name, its options, its weights file."""
+    """A benchmarked method: a display name, a ``solonav.policies`` name, its options, its weights file, and the
+    robot it drives (``kinematics``: CrowdNav's holonomic robot, or the Fetch-like unicycle of
+    :meth:`solonav.sim.robot.RobotConfig.fetch`); ``figure5``: drawn in Figure 5 (the paper's methods only)."""
 
     key: str
     label: str
@@ -50,6 +53,11 @@ class Method:
     options: tuple = ()
     weights: str | None = None  # a file whose digest goes into the results header
     per_setting: tuple = ()  # (setting, ((option, value), ...)) extra options
+    kinematics: str = "holonomic"
+    figure5: bool = True
+
+    def __post_init__(self) -> None:
+        check_in(f"method {self.key}: kinematics", self.kinematics, KINEMATICS)
 
     def options_for(self, setting: str) -> dict:
         extra = dict(dict(self.per_setting).get(setting, ()))
@@ -61,23 +69,31 @@ def _models_dir() -> Path:
 
 
 def default_methods() -> dict[str, Method]:
-    """Every method of the paper's comparison, plus the oracle-lookahead variants CrowdNav reported."""
+    """Every method of the paper's comparison, the oracle-lookahead variants CrowdNav reported, and the SoLo
+    ablations: each reward without its safety check, and the shipped solo on a Fetch-like unicycle."""
     models = _models_dir()
+    tdirl, dirl = str(models / "solo_tdirl.pt"), str(models / "solo_dirl.pt")
+    no_safety = (("safety", False),)
     methods = [
-        Method("solo", "SoLo T-DIRL", "solo", weights=str(models / "solo_tdirl.pt")),
-        Method("solo-dirl", "SoLo DIRL", "solo-dirl", weights=str(models / "solo_dirl.pt")),
+        Method("solo", "SoLo T-DIRL", "solo", weights=tdirl),
+        Method("solo-dirl", "SoLo DIRL", "solo-dirl", weights=dirl),
+        # further SoLo planners on the same layers (a hand-set cost) go here, beside the learned rewards
         Method("sarl", "SARL", "sarl", weights=str(models / "baselines" / "sarl.pt")),
         Method("lstm-rl", "LSTM-RL", "lstm-rl", weights=str(models / "baselines" / "lstm_rl.pt")),
         Method("cadrl", "CADRL", "cadrl", weights=str(models / "baselines" / "cadrl.pt")),
         Method("sarl-oracle", "SARL (oracle)", "sarl", (("lookahead", "oracle"),),
-               str(models / "baselines" / "sarl.pt")),
+               str(models / "baselines" / "sarl.pt"), figure5=False),
         Method("lstm-rl-oracle", "LSTM-RL (oracle)", "lstm-rl", (("lookahead", "oracle"),),
-               str(models / "baselines" / "lstm_rl.pt")),
+               str(models / "baselines" / "lstm_rl.pt"), figure5=False),
         Method("cadrl-oracle", "CADRL (oracle)", "cadrl", (("lookahead", "oracle"),),
-               str(models / "baselines" / "cadrl.pt")),
+               str(models / "baselines" / "cadrl.pt"), figure5=False),
         Method("orca", "ORCA", "orca", per_setting=(("visible", (("safety_space", 0.15),)),
                                                      ("invisible", (("safety_space", 0.0),)))),
         Method("social-force", "Social force", "social-force"),
+        Method("solo-no-safety", "SoLo T-DIRL, no safety check", "solo", no_safety, tdirl, figure5=False),
+        Method("solo-dirl-no-safety", "SoLo DIRL, no safety check", "solo-dirl", no_safety, dirl, figure5=False),
+        Method("solo-fetch", "SoLo T-DIRL, Fetch-like unicycle", "solo", weights=tdirl, kinematics="unicycle",
+               figure5=False),
     ]
     return {m.key: m for m in methods}
 
@@ -124,12 +140,15 @@ class BenchmarkConfig:
             raise ConfigError("methods, settings and scenarios must each name at least one")
 
 
-def world_config(setting: str):
-    """CrowdNav's world (5 ORCA humans, holonomic robot) with the robot visible or not."""
+def world_config(setting: str, kinematics: str = "holonomic"):
+    """CrowdNav's world (5 ORCA humans) with the robot visible or not: CrowdNav's holonomic robot, or the
+    Fetch-like unicycle (``kinematics="unicycle"``, :meth:`~solonav.sim.robot.RobotConfig.fetch`)."""
     from solonav.sim.robot import RobotConfig
     from solonav.sim.world import WorldConfig
 
-    return WorldConfig(robot=RobotConfig(visible=setting == "visible"))
+    check_in("kinematics", kinematics, KINEMATICS)
+    visible = setting == "visible"
+    return WorldConfig(robot=RobotConfig.fetch(visible) if kinematics == "unicycle" else RobotConfig(visible=visible))
 
 
 def group_header(method: Method, setting: str, scenario: str, split: str) -> dict:
@@ -137,7 +156,8 @@ def group_header(method: Method, setting: str, scenario: str, split: str) -> dic
 
     return {"format": FORMAT_VERSION, "method": method.key, "policy": method.policy,
             "options": method.options_for(setting), "weights_sha256": file_digest(method.weights),
-            "setting": setting, "scenario": scenario, "split": split, "solonav": __version__}
+            "kinematics": method.kinematics, "setting": setting, "scenario": scenario, "split": split,
+            "solonav": __version__}
 
 
 def _open_groups(config: BenchmarkConfig, out: Path) -> list[tuple[Method, str, str, GroupFile]]:
@@ -165,7 +185,7 @@ def _missing_results(config: BenchmarkConfig, method: Method, setting: str, scen
     if not missing:
         return ()
     factory = policy_factory(method.policy, **method.options_for(setting))
-    wc = world_config(setting)
+    wc = world_config(setting, method.kinematics)
     if config.ray_address:
         return ray_episodes(factory, missing, wc, config.ray_address)
     return iter_episodes(factory, missing, wc, workers=config.workers)
@@ -222,9 +242,9 @@ def summarize_group(method: Method, setting: str, scenario: str, group: GroupFil
 
 
 TABLE2_COLUMNS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "path_length", "discomfort_freq",
-                  "invasion_rate", "svcr", "plan_ms")
+                  "invasion_rate", "invasion_rate_authors", "svcr", "safety_override_rate", "plan_ms")
 _HEADINGS = ("success [95% CI]", "collision [95% CI]", "timeout", "time (s)", "path (m)", "discomfort",
-             "invasion/m", "SVCR", "plan ms/step")
+             "invasion/m", "invasion/m (authors)", "SVCR", "safety overrides", "plan ms/step")
 
 
 def _fmt(value, digits: int = 3) -> str:
@@ -246,8 +266,11 @@ def write_table2(rows: list[dict], out: Path) -> tuple[Path, Path]:
     md = io.StringIO()
     md.write("# Table II: navigation benchmark\n\n")
     md.write("Rates over all episodes with 95 % Wilson intervals; time and path over successful episodes; "
-             "discomfort = steps closer than 0.2 m / all steps; invasion = social-circle entries per metre; "
-             "SVCR = people's sudden velocity changes in the robot's local grid per metre.\n")
+             "discomfort = steps closer than 0.2 m / all steps; invasion = social-circle entries per metre, the "
+             "circles from the density of the other people (ours) or with the robot counted in it (authors', the "
+             "definition of the paper's rows); SVCR = people's sudden velocity changes in the robot's local grid "
+             "per metre; safety overrides = steps whose command the safety check changed / all steps (- for a "
+             "policy without one).\n")
     keys = sorted({(r["scenario"], r["setting"]) for r in rows}, key=lambda k: (SCENARIOS.index(k[0]),
                                                                                SETTINGS.index(k[1])))
     csv_buffer = io.StringIO()
@@ -265,13 +288,15 @@ def write_table2(rows: list[dict], out: Path) -> tuple[Path, Path]:
             cells = [f"{_fmt(r['success_rate'], 3)} [{lo:.3f}, {hi:.3f}]",
                      f"{_fmt(r['collision_rate'], 3)} [{clo:.3f}, {chi:.3f}]", _fmt(r["timeout_rate"]),
                      _fmt(r["nav_time"], 2), _fmt(r["path_length"], 2), _fmt(r["discomfort_freq"]),
-                     _fmt(r["invasion_rate"], 4), _fmt(r["svcr"], 4), _fmt(r["plan_ms"], 2)]
+                     _fmt(r["invasion_rate"], 4), _fmt(r["invasion_rate_authors"], 4), _fmt(r["svcr"], 4),
+                     _fmt(r["safety_override_rate"], 3), _fmt(r["plan_ms"], 2)]
             md.write(f"| {r['label']} | ours | " + " | ".join(cells) + " |\n")
             writer.writerow([scenario, setting, r["label"], "ours", r["episodes"],
                              *[r[c] for c in TABLE2_COLUMNS], lo, hi, clo, chi])
         for label, source, figures in _published_rows(scenario, setting):
             cells = [_fmt(figures.get("success_rate"), 2), _fmt(figures.get("collision_rate"), 2), "-",
-                     _fmt(figures.get("nav_time"), 2), "-", "-", _fmt(figures.get("invasion_rate"), 4), "-", "-"]
+                     _fmt(figures.get("nav_time"), 2), "-", "-", _fmt(figures.get("invasion_rate"), 4),
+                     _fmt(figures.get("invasion_rate_authors"), 4), "-", "-", "-"]
             md.write(f"| {label} | {source} | " + " | ".join(cells) + " |\n")
             writer.writerow([scenario, setting, label, source, 500 if source == "CrowdNav" else "",
                              *[figures.get(c, "") for c in TABLE2_COLUMNS], "", "", "", ""])
@@ -291,15 +316,14 @@ def write_figure5(config: BenchmarkConfig, out: Path) -> Path | None:
     scenario = "circle_crossing" if "circle_crossing" in config.scenarios else config.scenarios[0]
     setting = "visible" if "visible" in config.settings else config.settings[0]
     methods = default_methods()
-    wc = world_config(setting)
     spec = EpisodeSpec(scenario, config.split, config.figure_index)
     trajectories, outcomes = {}, {}
     for key in config.methods:
         method = methods[key]
-        if key.endswith("-oracle"):
+        if not method.figure5:
             continue
-        result = run_episode(World(wc), policy_factory(method.policy, **method.options_for(setting))(), spec,
-                             keep_trajectory=True)
+        policy = policy_factory(method.policy, **method.options_for(setting))()
+        result = run_episode(World(world_config(setting, method.kinematics)), policy, spec, keep_trajectory=True)
         trajectories[method.label] = result.trajectory
         outcomes[method.label] = result.metrics.outcome
     if not trajectories:

@@ -13,6 +13,11 @@ Per episode (from its :class:`~solonav.sim.world.Trajectory`):
   change counts once (being inside at the start counts as one entry). The robot itself is left out of the
   density here: counted, it would shrink the circle from 1.53 m to 0.57 m exactly as the robot comes within
   2 m, so that a robot 2.0-2.13 m away would be "inside" and one 1.2-2.0 m away "outside".
+- invasions_authors: the same entries with the robot counted in the density (one more agent within
+  ``density_radius`` of the person, as the authors' social-distance feature layer counts it), so that the paper's
+  invasion rates can be held against ours by their own definition;
+- safety_overrides: steps whose command the policy's safety check changed (from the policy's ``episode_stats``;
+  None for a policy without one).
 - sudden_changes: the paper's Algorithm 1 over the whole episode, the way the demonstrations are cut: the
   robot's path is split into local-grid segments (:func:`solonav.features.grid.grid_segments`, the default 3 x 3
   grid of 1 m cells facing the goal), and every sudden velocity change of a person inside the current segment's
@@ -41,14 +46,20 @@ class EpisodeMetrics:
     min_separation: float
     invasions: int
     sudden_changes: int = 0
+    invasions_authors: int | None = None  # None: not measured (built by hand without it)
+    safety_overrides: int | None = None  # None: the policy has no safety check to report
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
 def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
-                   social: SocialDistanceConfig | None = None) -> int:
-    """Entries of the robot into people's social circles over a trajectory (see the module docstring)."""
+                   social: SocialDistanceConfig | None = None, *, count_robot: bool = False) -> int:
+    """Entries of the robot into people's social circles over a trajectory (see the module docstring).
+
+    ``count_robot`` counts the robot in each person's density rho when its centre is within ``density_radius`` of
+    theirs (the authors' definition, ``invasions_authors``); by default it is left out (ours, ``invasions``).
+    """
     social = social or SocialDistanceConfig()
     n = traj.human_pos.shape[1]
     if n == 0:
@@ -56,8 +67,11 @@ def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarra
     pos = traj.human_pos  # (T, N, 2)
     pairwise = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)  # (T, N, N)
     rho = 1.0 + (pairwise <= social.density_radius).sum(axis=2) - 1  # minus the person themself
+    centre = np.linalg.norm(pos - traj.robot_pos[:, None], axis=-1)  # (T, N)
+    if count_robot:
+        rho = rho + (centre <= social.density_radius)
     d_social = social_distance_from_density(rho, social)
-    gap = np.linalg.norm(pos - traj.robot_pos[:, None], axis=-1) - human_radii - robot_radius
+    gap = centre - human_radii - robot_radius
     inside = gap < d_social
     entries = inside[0].astype(int) + (inside[1:] & ~inside[:-1]).sum(axis=0)
     return int(entries.sum())
@@ -75,7 +89,8 @@ def episode_metrics(traj: Trajectory, robot_radius: float, human_radii: np.ndarr
     min_sep = float(traj.min_gaps.min()) if len(traj.min_gaps) and np.isfinite(traj.min_gaps).any() else np.inf
     sudden = episode_sudden_changes(traj, robot_goal) if robot_goal is not None else 0
     return EpisodeMetrics(outcome, float(traj.times[-1]), len(traj.events), path, discomfort, min_sep,
-                          invasion_count(traj, robot_radius, human_radii, social), sudden)
+                          invasion_count(traj, robot_radius, human_radii, social), sudden,
+                          invasion_count(traj, robot_radius, human_radii, social, count_robot=True))
 
 
 def aggregate(episodes: list[EpisodeMetrics]) -> dict:
@@ -84,7 +99,10 @@ def aggregate(episodes: list[EpisodeMetrics]) -> dict:
     success/collision/timeout rates are fractions of all episodes; nav_time and path_length are means over
     successful episodes (CrowdNav's convention for time); discomfort_freq is discomfort steps over all steps;
     min_separation is the mean over episodes of each episode's smallest gap; invasion_rate is all entries over
-    the robot's total path length in all episodes (per metre); svcr is all sudden changes over that length.
+    the robot's total path length in all episodes (per metre), invasion_rate_authors the same with the robot
+    counted in the density (None unless every episode measured it); svcr is all sudden changes over that length;
+    safety_override_rate is the overridden steps over all steps of the episodes whose policy reported them (None
+    when none did).
     """
     n = len(episodes)
     if n == 0:
@@ -105,4 +123,22 @@ def aggregate(episodes: list[EpisodeMetrics]) -> dict:
         "min_separation": float(np.mean(seps)) if seps else None,
         "invasion_rate": sum(e.invasions for e in episodes) / total_path if total_path > 0 else 0.0,
         "svcr": sum(e.sudden_changes for e in episodes) / total_path if total_path > 0 else 0.0,
+        "invasion_rate_authors": _authors_rate(episodes, total_path),
+        "safety_override_rate": _override_rate(episodes),
     }
+
+
+def _authors_rate(episodes: list[EpisodeMetrics], total_path: float) -> float | None:
+    """Authors'-definition invasions per metre; None when some episode did not measure them."""
+    if any(e.invasions_authors is None for e in episodes):
+        return None
+    return sum(e.invasions_authors for e in episodes) / total_path if total_path > 0 else 0.0
+
+
+def _override_rate(episodes: list[EpisodeMetrics]) -> float | None:
+    """Overridden steps over the steps of the episodes that reported overrides; None when none did."""
+    reported = [e for e in episodes if e.safety_overrides is not None]
+    steps = sum(e.steps for e in reported)
+    if not reported:
+        return None
+    return sum(e.safety_overrides for e in reported) / steps if steps else 0.0

@@ -3,7 +3,9 @@
 - CrowdNav (Chen et al., "Crowd-Robot Interaction", ICRA 2019): its 500 circle-crossing test cases, holonomic
   robot, 5 humans; time is the mean over successful episodes. As listed in ``shared/data/README.md``.
 - The SoLo T-DIRL paper: Table II (the visible setting on CrowdNav's circle crossing; its baseline rows are
-  CrowdNav's visible-robot figures) and Table III (ranking accuracy and SVCR).
+  CrowdNav's visible-robot figures) and Table III (ranking accuracy and SVCR). The paper's invasion rates are
+  filed as ``invasion_rate_authors``: its social circles count the robot in the density, as its feature layer
+  does (docs/metrics.md).
 """
 
 from __future__ import annotations
@@ -26,10 +28,10 @@ CROWDNAV: dict[tuple[str, str], dict[str, dict[str, float | None]]] = {
 
 PAPER_TABLE_II: dict[tuple[str, str], dict[str, dict[str, float | None]]] = {
     ("circle_crossing", "visible"): {
-        "SoLo T-DIRL": {"success_rate": 1.00, "nav_time": 10.41, "invasion_rate": 0.0112},
-        "SARL": {"success_rate": 1.00, "nav_time": 10.58, "invasion_rate": 0.0235},
-        "CADRL": {"success_rate": 0.94, "nav_time": 10.82, "invasion_rate": 0.1202},
-        "LSTM-RL": {"success_rate": 0.98, "nav_time": 11.29, "invasion_rate": 0.0627},
+        "SoLo T-DIRL": {"success_rate": 1.00, "nav_time": 10.41, "invasion_rate_authors": 0.0112},
+        "SARL": {"success_rate": 1.00, "nav_time": 10.58, "invasion_rate_authors": 0.0235},
+        "CADRL": {"success_rate": 0.94, "nav_time": 10.82, "invasion_rate_authors": 0.1202},
+        "LSTM-RL": {"success_rate": 0.98, "nav_time": 11.29, "invasion_rate_authors": 0.0627},
     },
 }
 

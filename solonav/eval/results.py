@@ -59,6 +59,7 @@ class GroupFile:
                 raise ConfigError(f"{path}: line {number + 1} is not JSON; delete the file to rerun "
                                   "the group") from None
             if number == 0:
+                _check_format(path, row.get("header"), header)
                 if row.get("header") != header:
                     raise ConfigError(f"{path} holds results of another configuration ({row.get('header')}); "
                                       f"now: {header}. Delete it (or use --fresh) to rerun")
@@ -76,6 +77,14 @@ class GroupFile:
             f.flush()
             os.fsync(f.fileno())
         self.episodes[int(row["index"])] = row
+
+
+def _check_format(path: Path, found, header: dict) -> None:
+    """Refuse a file written in another format of the episode lines (older files lack fields the tables read)."""
+    found_format = found.get("format") if isinstance(found, dict) else None
+    if "format" in header and found_format != header["format"]:
+        raise ConfigError(f"{path} was written in results format {found_format} (now {header['format']}: its "
+                          "episode lines lack fields the tables read). Delete it (or use --fresh) to rerun")
 
 
 def result_row(result: EpisodeResult) -> dict:

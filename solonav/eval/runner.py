@@ -8,6 +8,7 @@ the number of workers. The workers end with the process that started them, even 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -60,7 +61,18 @@ def run_episode(world: World, policy: RobotPolicy, spec: EpisodeSpec, *, known_m
         steps += 1
     traj = world.trajectory()
     metrics = episode_metrics(traj, world.robot_config.radius, world.human_radius, robot_goal=world.robot_goal)
+    metrics = dataclasses.replace(metrics, safety_overrides=_safety_overrides(policy))
     return EpisodeResult(spec, metrics, plan_seconds / max(steps, 1), traj if keep_trajectory else None)
+
+
+def _safety_overrides(policy: RobotPolicy) -> int | None:
+    """The episode's safety-check overrides, from ``policy.episode_stats()`` where the policy has one (the SoLo
+    planner does); None for a policy that reports none."""
+    episode_stats = getattr(policy, "episode_stats", None)
+    if episode_stats is None:
+        return None
+    overrides = episode_stats().get("safety_overrides")
+    return None if overrides is None else int(overrides)
 
 
 _worker: dict = {}
