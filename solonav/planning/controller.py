@@ -4,6 +4,11 @@ Holonomic: a PID on the world-frame position error gives the velocity (capped at
 heading error gives the turn rate; the forward speed is a PID on the distance, scaled by cos(heading error) so the
 robot turns before it drives (and never drives backwards unless allowed).
 
+Either way the command is clipped to the robot's limits as the simulator applies them (solonav.sim.robot): speed,
+turn rate, and, where the RobotConfig has them, the linear and angular accelerations from the robot's current
+velocity (RobotState v, w, velocity) over one step; so the command the simulator executes is the one the
+controller and the safety check assumed.
+
 Default gains (documented in docs/planning.md): holonomic kp 1.5, ki 0, kd 0.1 — with the target one to two cells
 ahead this saturates at v_pref in free space and brakes smoothly onto the goal; unicycle heading kp 2.5 rad/s per
 rad, ki 0, kd 0.1, distance kp 1.5.
@@ -73,20 +78,46 @@ class Controller:
             pid.reset()
 
     def command(self, robot, target: np.ndarray, robot_config: RobotConfig, dt: float):
-        """The command that drives ``robot`` (a RobotState) toward ``target`` (world x, y)."""
+        """The command that drives ``robot`` (a RobotState) toward ``target`` (world x, y), within its limits."""
         error = np.asarray(target, dtype=float) - robot.position
         if robot.kinematics == "holonomic":
             velocity = self.position_pid(error, dt)
             speed = float(np.hypot(*velocity))
             if speed > robot.v_pref:
                 velocity *= robot.v_pref / speed
-            return ActionXY(float(velocity[0]), float(velocity[1]))
+            return limit_holonomic(ActionXY(float(velocity[0]), float(velocity[1])), robot, robot_config, dt)
         distance = float(np.hypot(*error))
         heading_error = 0.0
         if distance > 1e-6:
             heading_error = (math.atan2(error[1], error[0]) - robot.heading + math.pi) % (2 * math.pi) - math.pi
         w = float(self.heading_pid(np.array([heading_error]), dt)[0])
-        w = max(-robot_config.max_angular_speed, min(robot_config.max_angular_speed, w))
         v = float(self.distance_pid(np.array([distance]), dt)[0]) * max(math.cos(heading_error), 0.0)
-        v = max(0.0, min(robot.v_pref, v))
-        return ActionVW(v, w)
+        return limit_unicycle(ActionVW(max(0.0, v), w), robot, robot_config, dt)
+
+
+def limit_holonomic(command: ActionXY, robot, robot_config: RobotConfig, dt: float) -> ActionXY:
+    """A holonomic command with its change from the robot's velocity capped at max_linear_accel * dt (if finite)."""
+    if not math.isfinite(robot_config.max_linear_accel):
+        return command
+    velocity = np.array([command.vx, command.vy])
+    delta = velocity - np.asarray(robot.velocity, dtype=float)
+    norm, limit = float(np.hypot(*delta)), robot_config.max_linear_accel * dt
+    if norm <= limit:
+        return command
+    velocity = robot.velocity + delta * (limit / norm)
+    return ActionXY(float(velocity[0]), float(velocity[1]))
+
+
+def limit_unicycle(command: ActionVW, robot, robot_config: RobotConfig, dt: float) -> ActionVW:
+    """A unicycle command within the speed (v_pref, no reverse unless allowed) and turn-rate limits, and at most
+    the acceleration limits times ``dt`` away from the robot's current (v, w)."""
+    v_min = -robot_config.v_pref if robot_config.allow_reverse else 0.0
+    v = min(max(command.v, v_min), min(robot.v_pref, robot_config.v_pref))
+    w = min(max(command.w, -robot_config.max_angular_speed), robot_config.max_angular_speed)
+    if math.isfinite(robot_config.max_linear_accel):
+        step = robot_config.max_linear_accel * dt
+        v = min(max(v, robot.v - step), robot.v + step)
+    if math.isfinite(robot_config.max_angular_accel):
+        step = robot_config.max_angular_accel * dt
+        w = min(max(w, robot.w - step), robot.w + step)
+    return ActionVW(float(v), float(w))

@@ -94,7 +94,7 @@ def test_unicycle_controller_turns_before_driving():
     command = Controller().command(obs.robot, obs.robot.position + np.array([-2.0, -1.0]), RobotConfig.fetch(), 0.25)
     assert command.v == 0.0 and command.w > 0  # target behind-left: turn left on the spot
     ahead = Controller().command(obs.robot, obs.robot.position + np.array([0.0, 2.0]), RobotConfig.fetch(), 0.25)
-    assert ahead.v > 0.9 and abs(ahead.w) < 1e-9
+    assert ahead.v == pytest.approx(0.25) and abs(ahead.w) < 1e-9  # from rest: 1.0 m/s^2 over one 0.25 s step
 
 
 # --- planner ---------------------------------------------------------------------------------------------
