@@ -16,7 +16,7 @@ from solonav.utils.validation import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {"success_rate", "collision_rate", "timeout_rate", "nav_time", "path_length", "discomfort_freq",
-        "min_separation", "invasion_rate"}
+        "min_separation", "invasion_rate", "invasion_rate_authors", "safety_override_rate"}
 
 
 def test_eval_json_has_the_documented_keys(capsys):
@@ -24,6 +24,7 @@ def test_eval_json_has_the_documented_keys(capsys):
     out = json.loads(capsys.readouterr().out)
     assert KEYS <= set(out)
     assert out["episodes"] == 4 and out["visible"] is False
+    assert out["safety_override_rate"] is None  # ORCA has no safety check to report
 
 
 def test_eval_is_reproducible_and_matches_library(capsys):
