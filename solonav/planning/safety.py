@@ -48,7 +48,9 @@ class SafetyConfig:
     escape: bool = True  # holonomic: also try every turn at full speed (v_pref), e.g. to outrun someone behind
     speed_steps: int = 5  # unicycle: forward speeds tried across the range reachable in one step
     turn_rate_steps: int = 9  # unicycle: turn rates tried across the range reachable in one step
-    rollout: str = "best"  # unicycle: after the first step, "arc", "straighten" or "best" (module docstring)
+    rollout: str = "arc"  # unicycle: after the first step, "arc", "straighten" or "best" (module docstring)
+    guide: bool = True  # unicycle: break ties toward the direction the holonomic search would take
+    unicycle_uncertainty: float = 0.0  # unicycle: each disc grows by this times the person's speed, per second
 
     def __post_init__(self) -> None:
         check_positive("safety.horizon", self.horizon)
@@ -82,7 +84,8 @@ def path_gaps(robot: np.ndarray, times: np.ndarray, radius: float, people: np.nd
               uncertainty: float = 0.0) -> np.ndarray:
     """Smallest gap (m) along each candidate's robot positions (C, K, 2) at ``times`` (K,) -> (C,).
 
-    People move at their velocities and their discs grow by ``uncertainty`` m per second (they may turn).
+    People move at their velocities and their discs grow by ``uncertainty`` m per second (they may turn): one
+    figure for all, or one per person (N,).
     """
     gaps = np.full(len(robot), np.inf)
     if len(people):
@@ -201,13 +204,15 @@ def _unicycle_gaps(robot, v: np.ndarray, w: np.ndarray, brake: int, around: _Sur
     nothing = np.zeros((0, 2))
     times = np.linspace(config.horizon / config.samples, config.horizon, config.samples)
     modes = ("arc", "straighten") if config.rollout == "best" else (config.rollout,)
+    speeds = np.hypot(around.velocities[:, 0], around.velocities[:, 1])
+    uncertainty = config.uncertainty + config.unicycle_uncertainty * speeds  # (N,)
     gaps = np.full(len(v), -np.inf)
     for mode in modes:
         paths = unicycle_paths(robot.position, robot.heading, v, w, dt, times, mode, limits)
         paths[brake] = unicycle_paths(robot.position, robot.heading, v[brake:brake + 1], w[brake:brake + 1], dt,
                                       times, "brake", limits)[0]
         gaps = np.maximum(gaps, path_gaps(paths, times, robot.radius, around.people, around.velocities,
-                                          around.radius, nothing, config.uncertainty))
+                                          around.radius, nothing, uncertainty))
     if len(around.points):
         stop_time = limits.v_pref / limits.max_linear_accel if math.isfinite(limits.max_linear_accel) else 0.0
         spacing = config.static_horizon / max(2, config.samples // 3)
@@ -233,10 +238,20 @@ def _unicycle(command: ActionVW, robot, around: _Surroundings, dt: float, config
     gaps = _unicycle_gaps(robot, v, w, len(v) - 1, around, dt, config, limits)
     if gaps[0] >= config.margin:
         return SafetyReport(command, "clear", float(gaps[0]))
-    # Closest: the velocity after one step, then (for ties, e.g. standing) the turn rate.
+    # Closest: the velocity after one step; ties (e.g. among turns on the spot) go to the heading nearest the
+    # direction the holonomic search would take from here (a robot that cannot drive on turns toward free space).
     headings = robot.heading + w * dt
     velocity = v[:, None] * np.stack([np.cos(headings), np.sin(headings)], -1)
-    cost = np.linalg.norm(velocity - velocity[0], axis=1) + 1e-3 * np.abs(w - own[1])
+    cost = np.linalg.norm(velocity - velocity[0], axis=1)
+    if config.guide:
+        heading = robot.heading + command.w * dt
+        wanted = _holonomic(ActionXY(command.v * math.cos(heading), command.v * math.sin(heading)), robot, around,
+                            config).command
+        if math.hypot(*wanted) > 1e-9:
+            turn = (headings - math.atan2(wanted[1], wanted[0]) + math.pi) % (2 * math.pi) - math.pi
+            cost = cost + 1e-3 * np.abs(turn)
+    else:
+        cost = cost + 1e-3 * np.abs(w - own[1])
     best = _pick(gaps, cost[:-1], config.margin)
     if best is None:
         return SafetyReport(ActionVW(float(v_lo), float(own[1])), "stop", float(gaps[-1]))
