@@ -150,3 +150,4 @@ def plan_to_exit(reward: np.ndarray, start: tuple[int, int], exits: np.ndarray, 
             break
         path.append(best)
     return GridPlan(to_go[None], path)
+

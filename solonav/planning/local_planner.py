@@ -192,19 +192,27 @@ class SoloPlanner:
         return {"policy_steps": self.steps, "safety_overrides": self.safety_overrides}
 
     def _plan(self, reward: np.ndarray, pose, waypoint: np.ndarray) -> GridPlan:
-        """The cell path on this step's reward map, by the configured objective."""
+        """The cell path on this step's reward map, by the configured objective (docs/planning.md)."""
         if self.config.objective == "horizon":
             return plan_on_grid(reward, self.grid.robot_cell)
+        exits, rest = self._exits(pose, waypoint)
+        return plan_to_exit(reward, self.grid.robot_cell, exits, step_cost=self.config.step_cost, exit_cost=rest)
+
+    def _exits(self, pose, waypoint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The exit cells (the waypoint's cell if it is on the grid, else the far edge, and the sides when the grid
+        faces the robot's heading instead of the waypoint) and what
+        leaving from each cell still costs: the straight-line rest of the way at the step cost per cell."""
         grid = self.grid
         exits = np.zeros(grid.shape, dtype=bool)
         cell = grid.local_to_cell(pose.to_local(waypoint[None]))[0]
         if grid.inside(cell[None])[0]:
             exits[tuple(cell)] = True
         else:
-            exits[0] = True  # the far edge: the grid faces the waypoint
+            exits[0] = True  # the far edge: in the "waypoint" frame the grid faces the waypoint
+            if self.config.frame == "heading":
+                exits[:, 0] = exits[:, -1] = True
         rest = np.linalg.norm(grid.cell_centers_world(pose) - waypoint, axis=-1) / grid.resolution
-        return plan_to_exit(reward, grid.robot_cell, exits, step_cost=self.config.step_cost,
-                            exit_cost=self.config.step_cost * rest.reshape(grid.shape))
+        return exits, self.config.step_cost * rest.reshape(grid.shape)
 
     def social_distances(self, inputs: FeatureInput) -> np.ndarray:
         """Each person's resilient social distance (m, equation 7) as this planner's social layer sees them."""
