@@ -3,6 +3,11 @@
 ``navigate(map, start, goals)`` orders the goals (shortest total travel over roadmap path lengths), then for each
 leg plans a global path on the map and drives the local planner along its waypoints through social-force
 pedestrians, in a world whose static obstacles are the map's occupied cells (merged into rectangles).
+
+Recovery (:class:`RecoveryConfig`): when the robot has not shortened the rest of its route by ``progress`` metres
+for ``stall_time`` seconds (someone standing in a door, a person pinned against a wall in a corridor), the global
+path is planned again on the map with the people the robot tracks within ``block_radius`` drawn in as obstacles,
+so it takes another way round if there is one (and waits where it is if there is none).
 """
 
 from __future__ import annotations
@@ -12,14 +17,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from solonav.planning.free_space import PlanningError
 from solonav.planning.global_planner import Path, VoronoiPlanner
 from solonav.planning.local_planner import PlanStep, SoloPlanner
-from solonav.planning.maps import OccupancyMap
+from solonav.planning.maps import OCCUPIED, OccupancyMap
 from solonav.sim.obstacles import ObstacleSet, PolygonObstacle
 from solonav.sim.robot import RobotConfig
 from solonav.sim.scenarios import GoalRegion, Scene
 from solonav.sim.world import HumanConfig, Trajectory, World, WorldConfig
-from solonav.utils.validation import ConfigError
+from solonav.utils.validation import ConfigError, check_positive
 
 
 def map_obstacles(occupancy_map: OccupancyMap, unknown_is_obstacle: bool = True) -> ObstacleSet:
@@ -97,6 +103,85 @@ def free_points(occupancy_map: OccupancyMap, count: int, clearance: float, rng: 
     return np.array(chosen, dtype=float).reshape(-1, 2)
 
 
+@dataclass(frozen=True)
+class RecoveryConfig:
+    """When and how a leg plans its global path again (module docstring); ``enabled=False`` never does."""
+
+    enabled: bool = True
+    stall_time: float = 5.0  # s without progress before planning again
+    progress: float = 0.3  # m: the least shortening of the route's rest that counts as progress
+    block_radius: float = 2.5  # m: tracked people this near the robot are obstacles for the new plan
+    person_radius: float = 0.3  # m: each such person's disc on the map, plus block_margin
+    block_margin: float = 0.1
+    max_replans: int = 3  # per leg
+
+    def __post_init__(self) -> None:
+        for name in ("stall_time", "progress", "block_radius", "person_radius"):
+            check_positive(f"recovery.{name}", getattr(self, name))
+        check_positive("recovery.block_margin", self.block_margin, allow_zero=True)
+        if not isinstance(self.max_replans, int) or isinstance(self.max_replans, bool) or self.max_replans < 0:
+            raise ConfigError(f"recovery.max_replans must be a non-negative integer, got {self.max_replans!r}")
+
+
+def route_remaining(waypoints: np.ndarray, position: np.ndarray) -> float:
+    """The rest of a route from ``position``: the least of (distance to waypoint i + the route from i to its end)."""
+    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    segments = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    tail = np.concatenate([np.cumsum(segments[::-1])[::-1], [0.0]])
+    return float((np.linalg.norm(waypoints - np.asarray(position, dtype=float), axis=1) + tail).min())
+
+
+def map_with_people(occupancy_map: OccupancyMap, people: np.ndarray, radius: float) -> OccupancyMap:
+    """``occupancy_map`` with a disc of ``radius`` around each of ``people`` (K, 2) marked occupied."""
+    people = np.asarray(people, dtype=float).reshape(-1, 2)
+    grid = occupancy_map.grid.copy()
+    if len(people):
+        reach = int(math.ceil(radius / occupancy_map.resolution)) + 1
+        offsets = np.stack(np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1),
+                                       indexing="ij"), -1).reshape(-1, 2)
+        cells = (occupancy_map.world_to_cell(people)[:, None, :] + offsets).reshape(-1, 2)  # (K * window, 2)
+        owner = np.repeat(np.arange(len(people)), len(offsets))
+        near = np.linalg.norm(occupancy_map.cell_to_world(cells) - people[owner], axis=1) <= radius
+        cells = cells[near & occupancy_map.in_bounds(cells)]
+        grid[cells[:, 0], cells[:, 1]] = OCCUPIED
+    return OccupancyMap(grid, occupancy_map.resolution, occupancy_map.origin)
+
+
+class StallWatch:
+    """Watches one leg's progress along its route and plans the route again around nearby people when stuck."""
+
+    def __init__(self, occupancy_map: OccupancyMap, robot_radius: float, path: Path, config: RecoveryConfig) -> None:
+        self.map, self.robot_radius, self.config = occupancy_map, robot_radius, config
+        self.waypoints = path.waypoints
+        self.best = route_remaining(self.waypoints, path.waypoints[0])
+        self.since = 0.0  # when the route's rest last shrank by config.progress
+        self.replans = 0
+
+    def check(self, time: float, position: np.ndarray, goal: np.ndarray, people: np.ndarray) -> Path | None:
+        """A new global path if the robot has been stuck for ``stall_time`` and one exists round the people near
+        it; None otherwise (carry on)."""
+        cfg = self.config
+        remaining = route_remaining(self.waypoints, position)
+        if remaining < self.best - cfg.progress:
+            self.best, self.since = remaining, time
+        if not cfg.enabled or self.replans >= cfg.max_replans or time - self.since < cfg.stall_time:
+            return None
+        self.since = time  # whether or not a way round exists, wait another stall_time before trying again
+        people = np.asarray(people, dtype=float).reshape(-1, 2)
+        near = people[np.linalg.norm(people - position, axis=1) <= cfg.block_radius]
+        if not len(near):
+            return None
+        blocked = map_with_people(self.map, near, cfg.person_radius + cfg.block_margin)
+        try:
+            path = VoronoiPlanner(blocked, self.robot_radius).plan(position, goal)
+        except PlanningError:
+            return None
+        self.replans += 1
+        self.waypoints = path.waypoints
+        self.best = route_remaining(self.waypoints, position)
+        return path
+
+
 @dataclass
 class Leg:
     goal: np.ndarray
@@ -107,6 +192,7 @@ class Leg:
     min_separation: float
     trajectory: Trajectory
     snapshots: list[tuple[float, np.ndarray, PlanStep]] = field(default_factory=list)
+    replans: list[Path] = field(default_factory=list)  # the global paths planned again when stuck, in order
 
 
 @dataclass
@@ -125,15 +211,22 @@ class NavigationResult:
         return {"completed": self.completed, "order": self.order, "planned_length_m": self.planned_length,
                 "legs": [{"goal": leg.goal.tolist(), "outcome": leg.outcome, "time_s": leg.time,
                           "path_length_m": leg.path_length, "global_path_m": leg.global_path.length,
-                          "min_separation_m": leg.min_separation} for leg in self.legs],
+                          "min_separation_m": leg.min_separation, "replans": len(leg.replans)}
+                         for leg in self.legs],
                 "time_s": sum(leg.time for leg in self.legs),
                 "path_length_m": sum(leg.path_length for leg in self.legs)}
 
 
 def navigate(occupancy_map: OccupancyMap, start, goals, *, policy: SoloPlanner, humans: int = 6, seed: int = 0,
-             robot: RobotConfig | None = None, snapshots_per_leg: int = 1) -> NavigationResult:
-    """Visit ``goals`` from ``start`` in the order of least total travel, through ``humans`` pedestrians."""
+             robot: RobotConfig | None = None, snapshots_per_leg: int = 1,
+             recovery: RecoveryConfig | None = None) -> NavigationResult:
+    """Visit ``goals`` from ``start`` in the order of least total travel, through ``humans`` pedestrians.
+
+    ``recovery``: when and how a stuck leg plans its global path again (default :class:`RecoveryConfig`). Each
+    leg's time limit is ``max(40 s, 3 x the planned path's travel time + 20 s)``, room for one detour.
+    """
     robot = robot or RobotConfig(visible=True)
+    recovery = recovery or RecoveryConfig()
     start = np.asarray(start, dtype=float).reshape(2)
     goals = np.asarray(goals, dtype=float).reshape(-1, 2)
     if len(goals) == 0:
@@ -157,31 +250,44 @@ def navigate(occupancy_map: OccupancyMap, start, goals, *, policy: SoloPlanner, 
         heading = math.atan2(first[1], first[0])
         scene = Scene("map", seed * 1000 + k, position, goal, heading, human_pos, human_goal, 0.3, 1.0,
                       obstacles=obstacles, bounds=occupancy_map.bounds, goal_region=region)
-        config = WorldConfig(time_limit=max(25.0, 2.5 * path.length / robot.v_pref + 10.0), robot=robot,
+        config = WorldConfig(time_limit=max(40.0, 3.0 * path.length / robot.v_pref + 20.0), robot=robot,
                              humans=HumanConfig(policy="social_force", new_goal_on_arrival=True))
         world = World(config)
-        observation = world.reset(scene)
-        policy.set_waypoints(path.waypoints)
-        policy.reset(world.episode_info())
-        leg_snaps: list[tuple[float, np.ndarray, PlanStep]] = []
-        snap_every = max(1, int(path.length / robot.v_pref / config.time_step) // (snapshots_per_leg + 1))
-        while not world.done:
-            command = policy.act(observation)
-            if world.step_index % snap_every == 0 and world.step_index and len(leg_snaps) < snapshots_per_leg:
-                leg_snaps.append((elapsed + world.time, world.robot_pos.copy(), policy.last))
-            observation = world.step(command).observation
-        traj = world.trajectory()
-        outcome = traj.events[-1].value
-        legs.append(Leg(goal, path, outcome, float(world.time),
-                        float(np.linalg.norm(np.diff(traj.robot_pos, axis=0), axis=1).sum()),
-                        float(traj.min_gaps.min()) if len(traj.min_gaps) else math.inf, traj, leg_snaps))
-        if outcome != "success":
+        leg = _drive_leg(world, world.reset(scene), policy, path, StallWatch(occupancy_map, robot.radius, path,
+                                                                              recovery), snapshots_per_leg, elapsed)
+        legs.append(leg)
+        if leg.outcome != "success":
             break
         elapsed += world.time
         position = world.robot_pos.copy()
         human_pos, human_goal = world.human_pos.copy(), world.human_goal.copy()
     policy.set_waypoints(None)
     return NavigationResult(start, goals[order], order, float(planned), legs)
+
+
+def _drive_leg(world: World, observation, policy: SoloPlanner, path: Path, watch: StallWatch,
+               snapshots: int, elapsed: float) -> Leg:
+    """One leg in ``world`` (just reset): the local planner along ``path``, planned again when ``watch`` says so."""
+    policy.set_waypoints(path.waypoints)
+    policy.reset(world.episode_info())
+    robot = world.robot_config
+    snaps: list[tuple[float, np.ndarray, PlanStep]] = []
+    replans: list[Path] = []
+    snap_every = max(1, int(path.length / robot.v_pref / world.time_step) // (snapshots + 1))
+    while not world.done:
+        new_path = watch.check(observation.time, observation.robot.position, observation.robot.goal,
+                               observation.people.positions)
+        if new_path is not None:
+            replans.append(new_path)
+            policy.set_waypoints(new_path.waypoints)
+        command = policy.act(observation)
+        if world.step_index % snap_every == 0 and world.step_index and len(snaps) < snapshots:
+            snaps.append((elapsed + world.time, world.robot_pos.copy(), policy.last))
+        observation = world.step(command).observation
+    traj = world.trajectory()
+    return Leg(world.robot_goal.copy(), path, traj.events[-1].value, float(world.time),
+               float(np.linalg.norm(np.diff(traj.robot_pos, axis=0), axis=1).sum()),
+               float(traj.min_gaps.min()) if len(traj.min_gaps) else math.inf, traj, snaps, replans)
 
 
 def plot_navigation(occupancy_map: OccupancyMap, result: NavigationResult, path, title: str | None = None):
@@ -203,6 +309,9 @@ def plot_navigation(occupancy_map: OccupancyMap, result: NavigationResult, path,
     for k, leg in enumerate(result.legs):
         wp = leg.global_path.waypoints
         ax.plot(wp[:, 0], wp[:, 1], "--", color="orange", lw=1.5, label="global path" if k == 0 else None)
+        for j, again in enumerate(leg.replans):
+            ax.plot(again.waypoints[:, 0], again.waypoints[:, 1], ":", color="red", lw=1.5,
+                    label="planned again (stuck)" if j == 0 and not any(x.replans for x in result.legs[:k]) else None)
         traj = leg.trajectory
         ax.plot(traj.robot_pos[:, 0], traj.robot_pos[:, 1], color="green", lw=2, label="robot" if k == 0 else None)
         for n in range(traj.human_pos.shape[1]):
