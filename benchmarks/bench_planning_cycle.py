@@ -22,12 +22,13 @@ import json  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
+import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from solonav.features import FeatureStack, LocalGrid, inputs_from_observation  # noqa: E402
 from solonav.irl.reward_net import NumpyRewardFunction, RewardNet  # noqa: E402
 from solonav.mdp import GridMDP, best_path, expected_svf, hard_value_iteration, soft_value_iteration  # noqa: E402
-from solonav.mdp.planning import plan_on_grid  # noqa: E402
+from solonav.mdp.planning import plan_on_grid, plan_to_exit  # noqa: E402
 from solonav.sim import ActionXY, TrackerConfig, World, WorldConfig, make_scene  # noqa: E402
 
 GRIDS = ((3, 1.0), (31, 0.1), (64, 0.05))
@@ -70,12 +71,21 @@ def measure_grid(size: int, res: float, net: RewardNet, obs, repeats: int) -> di
             solution = hard_value_iteration(mdp, reward, gamma=1.0, horizon=size + size, successors=succ)
         return best_path(mdp, solution, grid.robot_state)
 
+    exits = np.zeros((size, size), dtype=bool)
+    exits[0] = True  # the planner's default objective: the cheapest path to the far edge
+
+    def exit_cycle() -> list:
+        phi = stack.compute(inputs_from_observation(obs))
+        return plan_to_exit(fast_net(phi), grid.robot_cell, exits).path
+
     assert [r * size + c for r, c in fast()] == reference(), "fast and reference planners disagree"
+    assert exit_cycle()[-1][0] == 0, "the exit plan does not reach the far edge"
     features_ms = median_ms(lambda: stack.compute(inputs_from_observation(obs)), repeats)
     cycle_ms = median_ms(fast, repeats)
+    exit_ms = median_ms(exit_cycle, repeats)
     ref_ms = median_ms(reference, max(5, repeats // 4))
     return {"grid": f"{size}x{size}", "resolution_m": res, "features_ms": features_ms, "cycle_ms": cycle_ms,
-            "reference_cycle_ms": ref_ms, "speedup": ref_ms / cycle_ms}
+            "reference_cycle_ms": ref_ms, "speedup": ref_ms / cycle_ms, "exit_cycle_ms": exit_ms}
 
 
 def planning_cycle(repeats: int) -> list[dict]:
@@ -138,7 +148,7 @@ def main() -> None:
     for r in report["planning_cycle"]:
         print(f"  {r['grid']:>6} @ {r['resolution_m']:.2f} m: {r['cycle_ms']:7.3f} ms "
               f"(features {r['features_ms']:.3f} ms); torch reference {r['reference_cycle_ms']:.3f} ms "
-              f"-> {r['speedup']:.1f}x")
+              f"-> {r['speedup']:.1f}x; with the exit objective (the planner's default) {r['exit_cycle_ms']:.3f} ms")
     t = report["soft_vi_svf"]
     print(f"soft VI + SVF, {t['grid']}, batch {t['batch']}, horizon {t['horizon']}: {t['maps_per_s']:.0f} maps/s; "
           f"dense S x A x S reference {t['dense_maps_per_s']:.1f} maps/s -> {t['speedup_vs_dense']:.1f}x")

@@ -138,16 +138,21 @@ def plan_to_exit(reward: np.ndarray, start: tuple[int, int], exits: np.ndarray, 
         if np.array_equal(updated, to_go):
             break
         to_go = updated
+    return GridPlan(to_go[None], _descend(to_go, leave, exits, start, moves))
+
+
+def _descend(to_go: np.ndarray, leave: np.ndarray, exits: np.ndarray, start: tuple[int, int],
+             moves: list[tuple[int, int, float]]) -> list[tuple[int, int]]:
+    """The greedy path down the cost to go, until an exit where leaving is cheapest (first best move on ties)."""
+    h, w = to_go.shape
     path = [(int(start[0]), int(start[1]))]
     while not (exits[path[-1]] and to_go[path[-1]] == leave[path[-1]]) and len(path) <= h * w:
         row, col = path[-1]
-        best, best_cost = None, np.inf
-        for dr, dc, move in moves:
-            rr, cc = row + dr, col + dc
-            if 0 <= rr < h and 0 <= cc < w and to_go[rr, cc] + move < best_cost:
-                best, best_cost = (rr, cc), to_go[rr, cc] + move
-        if best is None or not np.isfinite(best_cost):
+        options = [(to_go[row + dr, col + dc] + move, (row + dr, col + dc)) for dr, dc, move in moves
+                   if 0 <= row + dr < h and 0 <= col + dc < w]
+        best_cost, best = min(options, key=lambda option: option[0])
+        if not np.isfinite(best_cost):
             break
         path.append(best)
-    return GridPlan(to_go[None], path)
+    return path
 
