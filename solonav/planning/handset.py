@@ -8,8 +8,14 @@ on every cell, adding a constant to those three weights changes nothing either: 
 ``goal_distance`` at 1. The predicted-path and social layers are <= 0 where people are (0 elsewhere), so a
 *negative* weight on them makes those cells cost more.
 
-Default weights (chosen on the 100 CrowdNav validation cases only, robot visible, by
-``scripts/choose_handset.py``; docs/studies/handset_cost.md): see :data:`DEFAULT_WEIGHTS`.
+Default weights, chosen on the 100 CrowdNav validation cases only (circle crossing, robot visible) by
+``scripts/choose_handset.py``, a coordinate search of 31 candidates; criterion, in order: success with the safety
+check, fewest collisions without it, time (0.1 s), invasions per metre (docs/studies/handset_cost.md):
+goal_distance 1, free 0, unknown 1, occupied 0.5, predicted_path 0, social_distance -2. Validation, visible: with
+the check success 1.00, no collision, 10.82 s, 0.399 invasions / m, 51 % of commands changed by the check; without
+it success 1.00, no collision, 8.00 s, 0.582 / m. This is the straight line: the visible robot's people step aside,
+and every weight that makes it dodge them collides more without the check. Invisible robot, without the check:
+0.98 collisions (as the shipped DIRL reward; T-DIRL 0.95), with it none.
 """
 
 from __future__ import annotations

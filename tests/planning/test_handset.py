@@ -99,7 +99,7 @@ def test_the_policy_drives_to_the_goal_and_its_safety_check_stops_short_of_a_per
     world, _ = _drive(handset_policy(safety=False), humans=[(0.0, 0.0)], visible=False)
     assert world.trajectory().events[-1].value == "collision"
     world, separation = _drive(handset_policy(), humans=[(0.0, 0.0)], visible=False)
-    assert world.trajectory().events[-1].value != "collision" and separation > 0.6
+    assert world.trajectory().events[-1].value == "success" and separation > 0.6
 
 
 def test_a_cost_on_obstacles_and_people_goes_around_a_person_in_the_way_without_the_safety_check():
