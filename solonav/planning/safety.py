@@ -51,6 +51,8 @@ class SafetyConfig:
     rollout: str = "arc"  # unicycle: after the first step, "arc", "straighten" or "best" (module docstring)
     guide: bool = True  # unicycle: break ties toward the direction the holonomic search would take
     unicycle_uncertainty: float = 0.0  # unicycle: each disc grows by this times the person's speed, per second
+    buffer: float = 0.0  # unicycle: an adjusted command's gap short of margin + buffer costs ...
+    buffer_weight: float = 0.0  # ... this many m/s of closeness per m
 
     def __post_init__(self) -> None:
         check_positive("safety.horizon", self.horizon)
@@ -252,6 +254,7 @@ def _unicycle(command: ActionVW, robot, around: _Surroundings, dt: float, config
             cost = cost + 1e-3 * np.abs(turn)
     else:
         cost = cost + 1e-3 * np.abs(w - own[1])
+    cost = cost + config.buffer_weight * np.maximum(config.margin + config.buffer - gaps, 0.0)
     best = _pick(gaps, cost[:-1], config.margin)
     if best is None:
         return SafetyReport(ActionVW(float(v_lo), float(own[1])), "stop", float(gaps[-1]))
