@@ -7,7 +7,8 @@ pedestrians, in a world whose static obstacles are the map's occupied cells (mer
 Recovery (:class:`RecoveryConfig`): when the robot has not shortened the rest of its route by ``progress`` metres
 for ``stall_time`` seconds (someone standing in a door, a person pinned against a wall in a corridor), the global
 path is planned again on the map with the people the robot tracks within ``block_radius`` drawn in as obstacles,
-so it takes another way round if there is one (and waits where it is if there is none).
+so it takes another way round if there is one (and waits where it is if there is none). The people it planned
+round stay on its map for ``memory`` seconds, so that a second blocked door does not send it back to the first.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from solonav.planning.crowd_routes import RoutedHumans
 from solonav.planning.free_space import PlanningError
 from solonav.planning.global_planner import Path, VoronoiPlanner
 from solonav.planning.local_planner import PlanStep, SoloPlanner
@@ -24,6 +26,7 @@ from solonav.planning.maps import OCCUPIED, OccupancyMap
 from solonav.sim.obstacles import ObstacleSet, PolygonObstacle
 from solonav.sim.robot import RobotConfig
 from solonav.sim.scenarios import GoalRegion, Scene
+from solonav.sim.social_force import SocialForceHumans
 from solonav.sim.world import HumanConfig, Trajectory, World, WorldConfig
 from solonav.utils.validation import ConfigError, check_positive
 
@@ -114,9 +117,10 @@ class RecoveryConfig:
     person_radius: float = 0.3  # m: each such person's disc on the map, plus block_margin
     block_margin: float = 0.1
     max_replans: int = 3  # per leg
+    memory: float = 20.0  # s: how long the people planned round stay on the map for the next plans
 
     def __post_init__(self) -> None:
-        for name in ("stall_time", "progress", "block_radius", "person_radius"):
+        for name in ("stall_time", "progress", "block_radius", "person_radius", "memory"):
             check_positive(f"recovery.{name}", getattr(self, name))
         check_positive("recovery.block_margin", self.block_margin, allow_zero=True)
         if not isinstance(self.max_replans, int) or isinstance(self.max_replans, bool) or self.max_replans < 0:
@@ -124,24 +128,34 @@ class RecoveryConfig:
 
 
 def route_remaining(waypoints: np.ndarray, position: np.ndarray) -> float:
-    """The rest of a route from ``position``: the least of (distance to waypoint i + the route from i to its end)."""
+    """How much of a route is left from ``position``: the route's length beyond the point of it nearest to
+    ``position`` (its distance to a one-point route)."""
     waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
-    segments = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
-    tail = np.concatenate([np.cumsum(segments[::-1])[::-1], [0.0]])
-    return float((np.linalg.norm(waypoints - np.asarray(position, dtype=float), axis=1) + tail).min())
+    position = np.asarray(position, dtype=float).reshape(2)
+    if len(waypoints) == 1:
+        return float(np.linalg.norm(waypoints[0] - position))
+    a, b = waypoints[:-1], waypoints[1:]
+    ab = b - a
+    lengths = np.linalg.norm(ab, axis=1)
+    t = np.clip(np.einsum("ij,ij->i", position - a, ab) / np.maximum(lengths * lengths, 1e-18), 0.0, 1.0)
+    nearest = int(np.argmin(np.linalg.norm(a + t[:, None] * ab - position, axis=1)))
+    beyond = np.concatenate([np.cumsum(lengths[::-1])[::-1][1:], [0.0]])  # route after each segment's end
+    return float((1.0 - t[nearest]) * lengths[nearest] + beyond[nearest])
 
 
-def map_with_people(occupancy_map: OccupancyMap, people: np.ndarray, radius: float) -> OccupancyMap:
-    """``occupancy_map`` with a disc of ``radius`` around each of ``people`` (K, 2) marked occupied."""
+def map_with_people(occupancy_map: OccupancyMap, people: np.ndarray, radius: float | np.ndarray) -> OccupancyMap:
+    """``occupancy_map`` with a disc of ``radius`` (one for all, or one per person) around each of ``people``
+    (K, 2) marked occupied."""
     people = np.asarray(people, dtype=float).reshape(-1, 2)
+    radii = np.broadcast_to(np.asarray(radius, dtype=float), (len(people),))
     grid = occupancy_map.grid.copy()
     if len(people):
-        reach = int(math.ceil(radius / occupancy_map.resolution)) + 1
+        reach = int(math.ceil(float(radii.max(initial=0.0)) / occupancy_map.resolution)) + 1
         offsets = np.stack(np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1),
                                        indexing="ij"), -1).reshape(-1, 2)
         cells = (occupancy_map.world_to_cell(people)[:, None, :] + offsets).reshape(-1, 2)  # (K * window, 2)
         owner = np.repeat(np.arange(len(people)), len(offsets))
-        near = np.linalg.norm(occupancy_map.cell_to_world(cells) - people[owner], axis=1) <= radius
+        near = np.linalg.norm(occupancy_map.cell_to_world(cells) - people[owner], axis=1) <= radii[owner]
         cells = cells[near & occupancy_map.in_bounds(cells)]
         grid[cells[:, 0], cells[:, 1]] = OCCUPIED
     return OccupancyMap(grid, occupancy_map.resolution, occupancy_map.origin)
@@ -156,10 +170,11 @@ class StallWatch:
         self.best = route_remaining(self.waypoints, path.waypoints[0])
         self.since = 0.0  # when the route's rest last shrank by config.progress
         self.replans = 0
+        self.planned_round: list[tuple[float, np.ndarray]] = []  # (time, people (K, 2)) of each new plan
 
     def check(self, time: float, position: np.ndarray, goal: np.ndarray, people: np.ndarray) -> Path | None:
         """A new global path if the robot has been stuck for ``stall_time`` and one exists round the people near
-        it; None otherwise (carry on)."""
+        it (and those planned round in the last ``memory`` seconds); None otherwise (carry on)."""
         cfg = self.config
         remaining = route_remaining(self.waypoints, position)
         if remaining < self.best - cfg.progress:
@@ -171,12 +186,18 @@ class StallWatch:
         near = people[np.linalg.norm(people - position, axis=1) <= cfg.block_radius]
         if not len(near):
             return None
-        blocked = map_with_people(self.map, near, cfg.person_radius + cfg.block_margin)
+        remembered = [p for t, p in self.planned_round if time - t <= cfg.memory]
+        blockers = np.vstack([near, *remembered])
+        # Each disc stops a cell short of the robot's own clearance, so the robot's cell stays a valid start.
+        room = np.linalg.norm(blockers - position, axis=1) - self.robot_radius - self.map.resolution
+        radii = np.minimum(cfg.person_radius + cfg.block_margin, room)
+        blocked = map_with_people(self.map, blockers[radii > 0], radii[radii > 0])
         try:
             path = VoronoiPlanner(blocked, self.robot_radius).plan(position, goal)
-        except PlanningError:
+        except PlanningError:  # no way round (or the robot pressed to a wall): wait, try again after stall_time
             return None
         self.replans += 1
+        self.planned_round.append((time, near))
         self.waypoints = path.waypoints
         self.best = route_remaining(self.waypoints, position)
         return path
@@ -219,11 +240,14 @@ class NavigationResult:
 
 def navigate(occupancy_map: OccupancyMap, start, goals, *, policy: SoloPlanner, humans: int = 6, seed: int = 0,
              robot: RobotConfig | None = None, snapshots_per_leg: int = 1,
-             recovery: RecoveryConfig | None = None) -> NavigationResult:
+             recovery: RecoveryConfig | None = None, routed_people: bool = False) -> NavigationResult:
     """Visit ``goals`` from ``start`` in the order of least total travel, through ``humans`` pedestrians.
 
     ``recovery``: when and how a stuck leg plans its global path again (default :class:`RecoveryConfig`). Each
     leg's time limit is ``max(40 s, 3 x the planned path's travel time + 20 s)``, room for one detour.
+    ``routed_people``: the pedestrians walk to their goals along the map's roadmap paths
+    (:class:`~solonav.planning.crowd_routes.RoutedHumans`) instead of straight at them (into walls, where most
+    of them stay pinned); a busier office (docs/planning.md).
     """
     robot = robot or RobotConfig(visible=True)
     recovery = recovery or RecoveryConfig()
@@ -252,9 +276,10 @@ def navigate(occupancy_map: OccupancyMap, start, goals, *, policy: SoloPlanner, 
                       obstacles=obstacles, bounds=occupancy_map.bounds, goal_region=region)
         config = WorldConfig(time_limit=max(40.0, 3.0 * path.length / robot.v_pref + 20.0), robot=robot,
                              humans=HumanConfig(policy="social_force", new_goal_on_arrival=True))
-        world = World(config)
-        leg = _drive_leg(world, world.reset(scene), policy, path, StallWatch(occupancy_map, robot.radius, path,
-                                                                              recovery), snapshots_per_leg, elapsed)
+        crowd = RoutedHumans(SocialForceHumans(), planner) if routed_people else None
+        world = World(config, human_policy=crowd)
+        leg = drive_leg(world, scene, policy, path, StallWatch(occupancy_map, robot.radius, path, recovery),
+                        snapshots_per_leg, elapsed)
         legs.append(leg)
         if leg.outcome != "success":
             break
@@ -265,9 +290,12 @@ def navigate(occupancy_map: OccupancyMap, start, goals, *, policy: SoloPlanner, 
     return NavigationResult(start, goals[order], order, float(planned), legs)
 
 
-def _drive_leg(world: World, observation, policy: SoloPlanner, path: Path, watch: StallWatch,
-               snapshots: int, elapsed: float) -> Leg:
-    """One leg in ``world`` (just reset): the local planner along ``path``, planned again when ``watch`` says so."""
+def drive_leg(world: World, scene: Scene, policy: SoloPlanner, path: Path, watch: StallWatch | None = None,
+              snapshots: int = 0, elapsed: float = 0.0) -> Leg:
+    """One leg: ``world`` reset to ``scene``, the local planner along ``path``'s waypoints, the global path
+    planned again when ``watch`` says so (never without one); ``snapshots`` local plans kept for the picture,
+    their times counted from ``elapsed``."""
+    observation = world.reset(scene)
     policy.set_waypoints(path.waypoints)
     policy.reset(world.episode_info())
     robot = world.robot_config
@@ -275,8 +303,8 @@ def _drive_leg(world: World, observation, policy: SoloPlanner, path: Path, watch
     replans: list[Path] = []
     snap_every = max(1, int(path.length / robot.v_pref / world.time_step) // (snapshots + 1))
     while not world.done:
-        new_path = watch.check(observation.time, observation.robot.position, observation.robot.goal,
-                               observation.people.positions)
+        new_path = None if watch is None else watch.check(observation.time, observation.robot.position,
+                                                          observation.robot.goal, observation.people.positions)
         if new_path is not None:
             replans.append(new_path)
             policy.set_waypoints(new_path.waypoints)
