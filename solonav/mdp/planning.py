@@ -123,7 +123,9 @@ def plan_to_exit(reward: np.ndarray, start: tuple[int, int], exits: np.ndarray, 
     if not (np.isfinite(step_cost) and step_cost > 0):
         raise ConfigError(f"step_cost must be positive, got {step_cost!r}")
     rest = np.zeros((h, w)) if exit_cost is None else np.asarray(exit_cost, dtype=float)
-    cost = reward_to_cost(r, 0.0)
+    # Costs to 1e-9: differences below that (float noise from another route to the same inputs, e.g. poses
+    # through ROS messages) cannot flip a near-tie, so the same scene gives the same plan.
+    cost, rest = np.round(reward_to_cost(r, 0.0), 9), np.round(rest, 9)
     moves = [(dr, dc, step_cost * float(np.hypot(dr, dc))) for _, dr, dc in (ACTIONS_8 if diagonals else ACTIONS_4)
              if (dr, dc) != (0, 0)]
     leave = np.where(exits, cost + step_cost + rest, np.inf)  # entering an exit cell, then leaving the grid
