@@ -70,14 +70,17 @@ def _models_dir() -> Path:
 
 def default_methods() -> dict[str, Method]:
     """Every method of the paper's comparison, the oracle-lookahead variants CrowdNav reported, and the SoLo
-    ablations: each reward without its safety check, and the shipped solo on a Fetch-like unicycle."""
+    ablations: a hand-set cost on the same layers, each reward without its safety check, and the shipped solo on a
+    Fetch-like unicycle."""
     models = _models_dir()
     tdirl, dirl = str(models / "solo_tdirl.pt"), str(models / "solo_dirl.pt")
     no_safety = (("safety", False),)
     methods = [
         Method("solo", "SoLo T-DIRL", "solo", weights=tdirl),
         Method("solo-dirl", "SoLo DIRL", "solo-dirl", weights=dirl),
-        # further SoLo planners on the same layers (a hand-set cost) go here, beside the learned rewards
+        # the same planner on a hand-set cost of the same layers: what learning buys (its weights live in its source)
+        Method("solo-handset", "SoLo, hand-set cost", "solo-handset",
+               weights=str(Path(__file__).resolve().parents[1] / "planning" / "handset.py")),
         Method("sarl", "SARL", "sarl", weights=str(models / "baselines" / "sarl.pt")),
         Method("lstm-rl", "LSTM-RL", "lstm-rl", weights=str(models / "baselines" / "lstm_rl.pt")),
         Method("cadrl", "CADRL", "cadrl", weights=str(models / "baselines" / "cadrl.pt")),

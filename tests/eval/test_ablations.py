@@ -117,6 +117,7 @@ def test_the_ablation_methods_are_default_methods():
     assert dict(methods["solo-dirl-no-safety"].options) == {"safety": False}
     assert methods["solo-fetch"].kinematics == "unicycle" and methods["solo"].kinematics == "holonomic"
     assert methods["solo-fetch"].weights == methods["solo"].weights
+    assert methods["solo-handset"].policy == "solo-handset" and methods["solo-handset"].weights.endswith("handset.py")
     assert BenchmarkConfig().methods[:2] == ("solo", "solo-dirl")
     with pytest.raises(ConfigError, match="kinematics must be one of"):
         world_config("visible", "legged")
