@@ -46,19 +46,26 @@ class SafetyConfig:
     static_horizon: float = 0.5  # static obstacles: the robot can always stop, so look only this far ahead
     static_margin: float = 0.05
     escape: bool = True  # holonomic: also try every turn at full speed (v_pref), e.g. to outrun someone behind
-    speed_steps: int = 5  # unicycle: forward speeds tried across the range reachable in one step
-    turn_rate_steps: int = 9  # unicycle: turn rates tried across the range reachable in one step
-    rollout: str = "arc"  # unicycle: after the first step, "arc", "straighten" or "best" (module docstring)
-    guide: bool = True  # unicycle: break ties toward the direction the holonomic search would take
-    unicycle_uncertainty: float = 0.0  # unicycle: each disc grows by this times the person's speed, per second
-    buffer: float = 0.0  # unicycle: an adjusted command's gap short of margin + buffer costs ...
-    buffer_weight: float = 0.0  # ... this many m/s of closeness per m
+    # Unicycle only (the holonomic search ignores these; chosen on validation and unseen training cases,
+    # docs/planning.md):
+    unicycle_horizon: float = 4.0  # s of look-ahead against people: a unicycle needs longer to get out of the way
+    unicycle_samples: int = 32  # one every 0.125 s
+    unicycle_speed_steps: int = 5  # forward speeds tried across the range reachable in one step
+    unicycle_turn_rate_steps: int = 9  # turn rates tried across the range reachable in one step
+    unicycle_rollout: str = "arc"  # after the first step: "arc", "straighten" or "best" (module docstring)
+    unicycle_follow: bool = True  # closest to the holonomic search's velocity (else to the command's)
+    unicycle_buffer: float = 0.3  # an adjusted command's gap short of margin + buffer costs ...
+    unicycle_buffer_weight: float = 2.0  # ... this many m/s of closeness per m
+    unicycle_uncertainty: float = 0.0  # each person's disc grows by this times their speed, per second
 
     def __post_init__(self) -> None:
         check_positive("safety.horizon", self.horizon)
         check_positive("safety.margin", self.margin, allow_zero=True)
-        check_in("safety.rollout", self.rollout, ROLLOUTS)
-        for name in ("speed_steps", "turn_rate_steps"):
+        check_positive("safety.unicycle_horizon", self.unicycle_horizon)
+        check_in("safety.unicycle_rollout", self.unicycle_rollout, ROLLOUTS)
+        for name in ("unicycle_buffer", "unicycle_buffer_weight", "unicycle_uncertainty"):
+            check_positive(f"safety.{name}", getattr(self, name), allow_zero=True)
+        for name in ("unicycle_samples", "unicycle_speed_steps", "unicycle_turn_rate_steps"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 2:
                 raise ConfigError(f"safety.{name} must be an integer >= 2, got {value!r}")
@@ -204,8 +211,9 @@ def _unicycle_gaps(robot, v: np.ndarray, w: np.ndarray, brake: int, around: _Sur
     """Each candidate's smallest gap (C,), its static gap counted as in the holonomic case; ``brake`` marks the
     candidate rolled out as braking to a stop (standing still, for a unicycle)."""
     nothing = np.zeros((0, 2))
-    times = np.linspace(config.horizon / config.samples, config.horizon, config.samples)
-    modes = ("arc", "straighten") if config.rollout == "best" else (config.rollout,)
+    horizon, samples = config.unicycle_horizon, config.unicycle_samples
+    times = np.linspace(horizon / samples, horizon, samples)
+    modes = ("arc", "straighten") if config.unicycle_rollout == "best" else (config.unicycle_rollout,)
     speeds = np.hypot(around.velocities[:, 0], around.velocities[:, 1])
     uncertainty = config.uncertainty + config.unicycle_uncertainty * speeds  # (N,)
     gaps = np.full(len(v), -np.inf)
@@ -229,32 +237,38 @@ def _unicycle_gaps(robot, v: np.ndarray, w: np.ndarray, brake: int, around: _Sur
     return gaps
 
 
+def _closeness(command: ActionVW, v: np.ndarray, w: np.ndarray, robot, around: _Surroundings, dt: float,
+               config: SafetyConfig) -> np.ndarray:
+    """How far each candidate (v, w) is from what is wanted: its velocity after one step against the holonomic
+    search's choice from here (``unicycle_follow``; ties, e.g. among turns on the spot, go to the heading nearest
+    that choice's direction, so a robot that cannot drive on turns toward free space), or against the command's."""
+    headings = robot.heading + w * dt
+    velocity = v[:, None] * np.stack([np.cos(headings), np.sin(headings)], -1)
+    if not config.unicycle_follow:
+        return np.linalg.norm(velocity - velocity[0], axis=1) + 1e-3 * np.abs(w - w[0])
+    heading = robot.heading + command.w * dt
+    wanted = _holonomic(ActionXY(command.v * math.cos(heading), command.v * math.sin(heading)), robot, around,
+                        config).command
+    cost = np.linalg.norm(velocity - np.asarray(wanted), axis=1)
+    if math.hypot(*wanted) > 1e-9:
+        turn = (headings - math.atan2(wanted[1], wanted[0]) + math.pi) % (2 * math.pi) - math.pi
+        cost = cost + 1e-3 * np.abs(turn)
+    return cost
+
+
 def _unicycle(command: ActionVW, robot, around: _Surroundings, dt: float, config: SafetyConfig,
               limits: RobotConfig) -> SafetyReport:
     (v_lo, v_hi), (w_lo, w_hi) = reachable_commands(robot, limits, dt, config)
     own = (min(max(command.v, v_lo), v_hi), min(max(command.w, w_lo), w_hi))  # the command as it will be executed
-    grid_v, grid_w = np.meshgrid(np.linspace(v_lo, v_hi, config.speed_steps),
-                                 np.linspace(w_lo, w_hi, config.turn_rate_steps), indexing="ij")
+    grid_v, grid_w = np.meshgrid(np.linspace(v_lo, v_hi, config.unicycle_speed_steps),
+                                 np.linspace(w_lo, w_hi, config.unicycle_turn_rate_steps), indexing="ij")
     v = np.concatenate([[own[0]], grid_v.ravel(), [v_lo]])
     w = np.concatenate([[own[1]], grid_w.ravel(), [own[1]]])
     gaps = _unicycle_gaps(robot, v, w, len(v) - 1, around, dt, config, limits)
     if gaps[0] >= config.margin:
         return SafetyReport(command, "clear", float(gaps[0]))
-    # Closest: the velocity after one step; ties (e.g. among turns on the spot) go to the heading nearest the
-    # direction the holonomic search would take from here (a robot that cannot drive on turns toward free space).
-    headings = robot.heading + w * dt
-    velocity = v[:, None] * np.stack([np.cos(headings), np.sin(headings)], -1)
-    cost = np.linalg.norm(velocity - velocity[0], axis=1)
-    if config.guide:
-        heading = robot.heading + command.w * dt
-        wanted = _holonomic(ActionXY(command.v * math.cos(heading), command.v * math.sin(heading)), robot, around,
-                            config).command
-        if math.hypot(*wanted) > 1e-9:
-            turn = (headings - math.atan2(wanted[1], wanted[0]) + math.pi) % (2 * math.pi) - math.pi
-            cost = cost + 1e-3 * np.abs(turn)
-    else:
-        cost = cost + 1e-3 * np.abs(w - own[1])
-    cost = cost + config.buffer_weight * np.maximum(config.margin + config.buffer - gaps, 0.0)
+    cost = _closeness(command, v, w, robot, around, dt, config)
+    cost = cost + config.unicycle_buffer_weight * np.maximum(config.margin + config.unicycle_buffer - gaps, 0.0)
     best = _pick(gaps, cost[:-1], config.margin)
     if best is None:
         return SafetyReport(ActionVW(float(v_lo), float(own[1])), "stop", float(gaps[-1]))

@@ -110,7 +110,7 @@ def test_a_clear_unicycle_command_passes_unchanged():
 
 def test_braking_is_as_hard_as_the_limits_allow_when_nothing_helps():
     # Inside a ring of standing people 1.0 m away (gap 0.4 m), driving at 0.6 m/s: every candidate keeps at least
-    # 0.35 m/s for 3 s (over 1 m) and meets the ring; braking (0.35, then 0.1 m/s, then stopped) covers under
+    # 0.35 m/s for 4 s (over 1 m) and meets the ring; braking (0.35, then 0.1 m/s, then stopped) covers under
     # 0.15 m and keeps 0.25 m. So the check brakes: 0.6 - 1.0 m/s^2 * 0.25 s = 0.35 m/s, keeping the turn rate.
     world = World(WorldConfig(robot=FETCH))
     ring = [(math.cos(a), -4.0 + math.sin(a)) for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
@@ -157,7 +157,8 @@ def test_the_holonomic_check_gives_the_same_commands_as_before(name, expected):
     assert (report.reason, report.command.vx, report.command.vy, report.gap) == expected
 
 
-@pytest.mark.parametrize(("field", "value"), [("rollout", "spiral"), ("speed_steps", 1), ("turn_rate_steps", 2.5)])
+@pytest.mark.parametrize(("field", "value"), [("unicycle_rollout", "spiral"), ("unicycle_speed_steps", 1),
+                                              ("unicycle_turn_rate_steps", 2.5), ("unicycle_buffer", -0.1)])
 def test_bad_unicycle_settings_are_refused_by_name(field, value):
     with pytest.raises(ConfigError, match=f"safety.{field}"):
         SafetyConfig(**{field: value})
