@@ -22,7 +22,7 @@ must clear them. Standing still, for a unicycle, is braking as hard as the limit
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -247,8 +247,9 @@ def _closeness(command: ActionVW, v: np.ndarray, w: np.ndarray, robot, around: _
     if not config.unicycle_follow:
         return np.linalg.norm(velocity - velocity[0], axis=1) + 1e-3 * np.abs(w - w[0])
     heading = robot.heading + command.w * dt
+    ahead = replace(config, horizon=config.unicycle_horizon, samples=config.unicycle_samples)  # the unicycle's look
     wanted = _holonomic(ActionXY(command.v * math.cos(heading), command.v * math.sin(heading)), robot, around,
-                        config).command
+                        ahead).command
     cost = np.linalg.norm(velocity - np.asarray(wanted), axis=1)
     if math.hypot(*wanted) > 1e-9:
         turn = (headings - math.atan2(wanted[1], wanted[0]) + math.pi) % (2 * math.pi) - math.pi
