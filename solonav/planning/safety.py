@@ -117,6 +117,13 @@ def min_gaps(position: np.ndarray, velocities: np.ndarray, radius: float, people
     return path_gaps(robot, times, radius, people, people_velocities, people_radius, points, uncertainty)
 
 
+def _slowed(limit: float, after: np.ndarray) -> np.ndarray:
+    """How much a speed has dropped ``after`` s of the largest deceleration ``limit`` (inf: all of it at once)."""
+    if math.isfinite(limit):
+        return limit * after
+    return np.where(after > 0, np.inf, 0.0)
+
+
 def unicycle_paths(position: np.ndarray, heading: float, v: np.ndarray, w: np.ndarray, dt: float,
                    times: np.ndarray, then: str, robot_config: RobotConfig, hold: float | None = None) -> np.ndarray:
     """Robot positions (C, K, 2) at ``times`` (K,) for commands (v, w) (C,) held for ``hold`` s (default ``dt``).
@@ -131,9 +138,9 @@ def unicycle_paths(position: np.ndarray, heading: float, v: np.ndarray, w: np.nd
     w_k = np.repeat(w[:, None], len(times), 1)
     v_k = np.repeat(v[:, None], len(times), 1)
     if then in ("straighten", "brake"):
-        w_k = np.sign(w_k) * np.maximum(np.abs(w_k) - robot_config.max_angular_accel * after, 0.0)
+        w_k = np.sign(w_k) * np.maximum(np.abs(w_k) - _slowed(robot_config.max_angular_accel, after), 0.0)
     if then == "brake":
-        v_k = np.sign(v_k) * np.maximum(np.abs(v_k) - robot_config.max_linear_accel * after, 0.0)
+        v_k = np.sign(v_k) * np.maximum(np.abs(v_k) - _slowed(robot_config.max_linear_accel, after), 0.0)
     first = times <= dt + 1e-9  # the samples of the first step turn by w dt at once, as the simulator does
     turn = np.where(first[None], 0.0, w_k * steps[None])
     headings = heading + w[:, None] * dt + np.cumsum(turn, axis=1)  # (C, K)

@@ -162,3 +162,11 @@ def test_the_holonomic_check_gives_the_same_commands_as_before(name, expected):
 def test_bad_unicycle_settings_are_refused_by_name(field, value):
     with pytest.raises(ConfigError, match=f"safety.{field}"):
         SafetyConfig(**{field: value})
+
+
+def test_without_acceleration_limits_braking_stops_at_once():
+    # Hand-worked: 1 m/s east for the first 0.25 s step, then stopped; no NaN from an infinite limit.
+    free = RobotConfig(kinematics="unicycle")
+    times = DT * np.arange(1, 5)
+    path = unicycle_paths(np.zeros(2), 0.0, np.array([1.0]), np.array([0.0]), DT, times, "brake", free)[0]
+    np.testing.assert_allclose(path, [[0.25, 0.0]] * 4, atol=1e-12)
