@@ -181,7 +181,8 @@ class SoloPlanner:
         if goal_distance <= tolerance or (len(waypoints) == 1 and goal_distance <= 1.5 * tolerance and k > 0):
             target = robot.goal
         command = self.controller.command(robot, target, self.info.robot, self.info.time_step)
-        report = safe_command(command, observation, self.info.time_step, self.config.safety)
+        report = safe_command(command, observation, self.info.time_step, self.config.safety,
+                              robot_config=self.info.robot)
         self.last = PlanStep(features, reward, plan, target, yaw, report.reason, inputs)
         self.steps += 1
         self.safety_overrides += report.command != command
