@@ -42,6 +42,18 @@ def _neighbour_max(v: np.ndarray, diagonals: bool, pad: np.ndarray) -> np.ndarra
     return best
 
 
+def _checked_map(reward: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """The reward as a finite 2-D float map with ``start`` on it, or a ConfigError saying what is wrong."""
+    r = np.asarray(reward, dtype=float)
+    if r.ndim != 2:
+        raise ConfigError(f"reward must be a 2-D map, got shape {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ConfigError("reward contains NaN or infinite values")
+    if not (0 <= start[0] < r.shape[0] and 0 <= start[1] < r.shape[1]):
+        raise ConfigError(f"start cell {start} is outside the {r.shape[0]} x {r.shape[1]} grid")
+    return r
+
+
 def plan_on_grid(reward: np.ndarray, start: tuple[int, int], *, horizon: int | None = None, gamma: float = 1.0,
                  diagonals: bool = False) -> GridPlan:
     """Finite-horizon hard value iteration on one [H, W] reward map and the greedy path from ``start``.
@@ -49,14 +61,8 @@ def plan_on_grid(reward: np.ndarray, start: tuple[int, int], *, horizon: int | N
     ``horizon`` defaults to H + W (enough to reach any cell). The path stops where "stay" is best (ties prefer
     staying, then the action order up, down, left, right[, diagonals]) or after ``horizon`` moves.
     """
-    r = np.asarray(reward, dtype=float)
-    if r.ndim != 2:
-        raise ConfigError(f"reward must be a 2-D map, got shape {r.shape}")
-    if not np.all(np.isfinite(r)):
-        raise ConfigError("reward contains NaN or infinite values")
+    r = _checked_map(reward, start)
     h, w = r.shape
-    if not (0 <= start[0] < h and 0 <= start[1] < w):
-        raise ConfigError(f"start cell {start} is outside the {h} x {w} grid")
     if not 0 < gamma <= 1:
         raise ConfigError(f"gamma must be in (0, 1], got {gamma!r}")
     horizon = h + w if horizon is None else int(horizon)
@@ -108,14 +114,8 @@ def plan_to_exit(reward: np.ndarray, start: tuple[int, int], exits: np.ndarray, 
     cost; default 0). ``values`` holds one map, each cell's cost to go (lower is better). Ties prefer the action
     order up, down, left, right[, diagonals]; an unreachable exit set gives the one-cell path.
     """
-    r = np.asarray(reward, dtype=float)
-    if r.ndim != 2:
-        raise ConfigError(f"reward must be a 2-D map, got shape {r.shape}")
-    if not np.all(np.isfinite(r)):
-        raise ConfigError("reward contains NaN or infinite values")
+    r = _checked_map(reward, start)
     h, w = r.shape
-    if not (0 <= start[0] < h and 0 <= start[1] < w):
-        raise ConfigError(f"start cell {start} is outside the {h} x {w} grid")
     exits = np.asarray(exits, dtype=bool)
     if exits.shape != r.shape or not exits.any():
         raise ConfigError(f"exits must be a non-empty boolean mask of shape {r.shape}, got shape {exits.shape} "

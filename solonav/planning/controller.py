@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solonav.sim.robot import ActionVW, ActionXY, RobotConfig
+from solonav.sim.robot import ActionVW, ActionXY, RobotConfig, clip_unicycle
 from solonav.utils.validation import check_positive
 
 
@@ -109,15 +109,7 @@ def limit_holonomic(command: ActionXY, robot, robot_config: RobotConfig, dt: flo
 
 
 def limit_unicycle(command: ActionVW, robot, robot_config: RobotConfig, dt: float) -> ActionVW:
-    """A unicycle command within the speed (v_pref, no reverse unless allowed) and turn-rate limits, and at most
-    the acceleration limits times ``dt`` away from the robot's current (v, w)."""
-    v_min = -robot_config.v_pref if robot_config.allow_reverse else 0.0
-    v = min(max(command.v, v_min), min(robot.v_pref, robot_config.v_pref))
-    w = min(max(command.w, -robot_config.max_angular_speed), robot_config.max_angular_speed)
-    if math.isfinite(robot_config.max_linear_accel):
-        step = robot_config.max_linear_accel * dt
-        v = min(max(v, robot.v - step), robot.v + step)
-    if math.isfinite(robot_config.max_angular_accel):
-        step = robot_config.max_angular_accel * dt
-        w = min(max(w, robot.w - step), robot.w + step)
+    """A unicycle command as the simulator will execute it (:func:`solonav.sim.robot.clip_unicycle`: speed,
+    turn-rate and acceleration limits from the robot's current (v, w)), its speed also within the robot's v_pref."""
+    v, w = clip_unicycle(robot_config, min(command.v, robot.v_pref), command.w, robot.v, robot.w, dt)
     return ActionVW(float(v), float(w))

@@ -97,6 +97,22 @@ class RobotMotion:
         return RobotMotion(np.zeros(2), heading, 0.0, 0.0)
 
 
+def clip_unicycle(config: RobotConfig, v: float, w: float, prev_v: float, prev_w: float,
+                  dt: float) -> tuple[float, float]:
+    """A unicycle's (v, w) within its speed (no reverse unless allowed) and turn-rate limits, and at most the
+    acceleration limits times ``dt`` from the previous step's (v, w): what the robot executes."""
+    v_min = -config.v_pref if config.allow_reverse else 0.0
+    v = min(max(v, v_min), config.v_pref)
+    w = min(max(w, -config.max_angular_speed), config.max_angular_speed)
+    if math.isfinite(config.max_linear_accel):
+        limit = config.max_linear_accel * dt
+        v = min(max(v, prev_v - limit), prev_v + limit)
+    if math.isfinite(config.max_angular_accel):
+        limit = config.max_angular_accel * dt
+        w = min(max(w, prev_w - limit), prev_w + limit)
+    return v, w
+
+
 def apply_command(config: RobotConfig, command: Command, heading: float, prev: RobotMotion,
                   dt: float) -> RobotMotion:
     """Clip a validated command to the robot's limits and integrate its heading over one step."""
@@ -115,15 +131,7 @@ def apply_command(config: RobotConfig, command: Command, heading: float, prev: R
         speed = math.hypot(vel[0], vel[1])
         new_heading = math.atan2(vel[1], vel[0]) if speed > 1e-9 else heading
         return RobotMotion(vel, new_heading, speed, 0.0)
-    v_min = -config.v_pref if config.allow_reverse else 0.0
-    v = min(max(command.v, v_min), config.v_pref)
-    w = min(max(command.w, -config.max_angular_speed), config.max_angular_speed)
-    if math.isfinite(config.max_linear_accel):
-        limit = config.max_linear_accel * dt
-        v = min(max(v, prev.v - limit), prev.v + limit)
-    if math.isfinite(config.max_angular_accel):
-        limit = config.max_angular_accel * dt
-        w = min(max(w, prev.w - limit), prev.w + limit)
+    v, w = clip_unicycle(config, command.v, command.w, prev.v, prev.w, dt)
     new_heading = (heading + w * dt + math.pi) % (2 * math.pi) - math.pi
     vel = np.array([v * math.cos(new_heading), v * math.sin(new_heading)])
     return RobotMotion(vel, new_heading, v, w)
