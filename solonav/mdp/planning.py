@@ -1,9 +1,11 @@
-"""Fast single-map hard value iteration for the planner, in numpy on the 2-D grid itself.
+"""The planner's single-map solvers, in numpy on the 2-D grid itself (whole-array shifted copies, no S x A gather).
 
-On a grid the Bellman backup max_a V(succ(s, a)) is the maximum of V and its four (or eight) shifted copies, so
-one backup is a handful of whole-array operations instead of an S x A gather. Same semantics as
-:func:`solonav.mdp.solvers.hard_value_iteration` with a finite horizon (tests check they agree): T backups,
-V_T = r, V_t = r + gamma max_a V_{t+1}(succ), and the greedy path follows argmax_a V_{t+1}(succ(s, a)).
+- :func:`plan_to_exit` (the planner's default objective): the cheapest path from the robot's cell to an exit cell
+  on the cost :func:`reward_to_cost` derives from the reward, (max r - r) / std r + a step cost, which no constant
+  added to the reward and no positive factor can change (docs/planning.md says why).
+- :func:`plan_on_grid` (``objective="horizon"``): finite-horizon hard value iteration, the same semantics as
+  :func:`solonav.mdp.solvers.hard_value_iteration` (tests check they agree): T backups, V_T = r,
+  V_t = r + gamma max_a V_{t+1}(succ), and the greedy path follows argmax_a V_{t+1}(succ(s, a)).
 """
 
 from __future__ import annotations
