@@ -81,11 +81,12 @@ def register(sub) -> None:
                    help="run the trials with Ray Tune: 'local' or a cluster address (the [distributed] extra)")
     p.add_argument("--closed-loop", type=int, default=0, metavar="EPISODES",
                    help="also plan with every trial's model on the first EPISODES validation cases (robot visible) "
-                        "and report success, time, SVCR and invasion (cl_* columns): ranking accuracy alone does "
-                        "not say how a reward plans")
+                        "and report success, time, SVCR, invasion and safety overrides, and the success without the "
+                        "safety check (cl_* columns): ranking accuracy alone does not say how a reward plans")
     p.add_argument("--scenario", default="circle_crossing", help="scenario of the --closed-loop runs")
     p.add_argument("--sort-by", default="val_accuracy",
-                   choices=("val_accuracy", "val_nll", "cl_success", "cl_time", "cl_svcr", "cl_invasion"),
+                   choices=("val_accuracy", "val_nll", "cl_success", "cl_time", "cl_svcr", "cl_invasion",
+                            "cl_overrides", "cl_unchecked"),
                    help="order of the tables, best first (cl_*: with --closed-loop)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)

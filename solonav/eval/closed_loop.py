@@ -10,13 +10,17 @@ from solonav.utils.validation import ConfigError, check_in
 
 # The scorer's figures: the sweep's cl_* columns from the benchmark's metric names.
 _CLOSED_LOOP_METRICS = {"cl_success": "success_rate", "cl_time": "nav_time", "cl_svcr": "svcr",
-                        "cl_invasion": "invasion_rate"}
+                        "cl_invasion": "invasion_rate", "cl_overrides": "safety_override_rate"}
+# ... and from the same cases without the safety check: what the learned reward does on its own.
+_UNCHECKED_METRICS = {"cl_unchecked": "success_rate"}
 
 
 @dataclass(frozen=True)
 class ClosedLoop:
     """Score each trial's model by planning with it: ``episodes`` validation cases of ``scenario`` (robot visible,
-    as the demonstrations are recorded), in the trial's own process."""
+    as the demonstrations are recorded), in the trial's own process, with the safety check and again without it
+    (``cl_unchecked``: the success rate of the learned reward alone, the criterion the shipped models were chosen
+    by, docs/planning.md)."""
 
     episodes: int
     scenario: str = "circle_crossing"
@@ -39,6 +43,9 @@ class ClosedLoop:
         config = scenario_world_config(self.scenario)  # the world `solonav demos collect` records in
         config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, visible=True))
         specs = [EpisodeSpec(self.scenario, "val", i) for i in range(self.episodes)]
-        summary = aggregate([r.metrics for r in run_episodes(policy_factory("solo", model=str(model)), specs, config,
-                                                             workers=1)])
-        return {key: summary[name] for key, name in _CLOSED_LOOP_METRICS.items()}
+        scores = {}
+        for safety, metrics in ((True, _CLOSED_LOOP_METRICS), (False, _UNCHECKED_METRICS)):
+            factory = policy_factory("solo", model=str(model), safety=safety)
+            summary = aggregate([r.metrics for r in run_episodes(factory, specs, config, workers=1)])
+            scores.update({key: summary[name] for key, name in metrics.items()})
+        return scores

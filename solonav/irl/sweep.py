@@ -43,9 +43,9 @@ SWEEPABLE: dict[str, type | object] = {"ranking_weight": float, "rows": int, "co
 
 RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")
 # With closed_loop: a scorer's figures, e.g. the SoLo planner with the trial's model on validation cases.
-CLOSED_LOOP_KEYS = ("cl_success", "cl_time", "cl_svcr", "cl_invasion")
+CLOSED_LOOP_KEYS = ("cl_success", "cl_time", "cl_svcr", "cl_invasion", "cl_overrides", "cl_unchecked")
 HIGHER_IS_BETTER = {"val_accuracy": True, "val_nll": False, "cl_success": True, "cl_time": False, "cl_svcr": False,
-                    "cl_invasion": False}
+                    "cl_invasion": False, "cl_overrides": False, "cl_unchecked": True}
 
 
 class TrialScorer(Protocol):

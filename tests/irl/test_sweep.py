@@ -86,14 +86,19 @@ def test_sweep_scores_each_trial_in_closed_loop_like_the_eval_command(tmp_path, 
                         closed_loop=ClosedLoop(2), sort_by="cl_svcr", log=lambda m: None)
     assert [r["cl_svcr"] for r in results] == sorted(r["cl_svcr"] for r in results)
     header = (tmp_path / "sweep" / "sweep.csv").read_text().splitlines()[0]
-    assert header.endswith("cl_success,cl_time,cl_svcr,cl_invasion,model")
+    assert header.endswith("cl_success,cl_time,cl_svcr,cl_invasion,cl_overrides,cl_unchecked,model")
     assert "best cl_svcr first" in (tmp_path / "sweep" / "sweep.md").read_text()
     for trial in results:
         assert main(["eval", "--policy", "solo", "--model", trial["model"], "--split", "val", "--episodes", "2",
                      "--visible", "--json"]) == 0
         direct = json.loads(capsys.readouterr().out)
-        assert (trial["cl_success"], trial["cl_time"], trial["cl_svcr"], trial["cl_invasion"]) == pytest.approx(
-            (direct["success_rate"], direct["nav_time"], direct["svcr"], direct["invasion_rate"]), abs=1e-12)
+        assert (trial["cl_success"], trial["cl_time"], trial["cl_svcr"], trial["cl_invasion"],
+                trial["cl_overrides"]) == pytest.approx((direct["success_rate"], direct["nav_time"], direct["svcr"],
+                                                         direct["invasion_rate"], direct["safety_override_rate"]),
+                                                        abs=1e-12)
+        assert main(["eval", "--policy", "solo", "--model", trial["model"], "--split", "val", "--episodes", "2",
+                     "--visible", "--no-safety", "--json"]) == 0
+        assert trial["cl_unchecked"] == json.loads(capsys.readouterr().out)["success_rate"]
 
 
 def test_sweep_refuses_a_closed_loop_order_without_closed_loop_and_bad_closed_loops(tmp_path, dataset, capsys):
