@@ -31,7 +31,7 @@ DEFAULT_MODELS = {"solo": MODELS / "solo_tdirl.pt", "solo-dirl": MODELS / "solo_
 @dataclass(frozen=True)
 class LocalPlannerConfig:
     frame: str = "waypoint"  # the grid faces the next waypoint ("waypoint") or the robot's heading ("heading")
-    lookahead: int = 2  # the local target is the path cell this many cells ahead (or the path's end)
+    lookahead: float = 2.0  # m: the local target is the path cell this far ahead (in whole cells), or its end
     goal_tolerance: float | None = None  # within this of the goal, steer at the goal itself (default: one cell)
     objective: str = "exit"  # "exit": cheapest path to the grid's far edge (or the goal's cell); "horizon": old
     step_cost: float = 0.5  # "exit": each move's cost, in reward standard deviations (docs/planning.md)
@@ -43,8 +43,7 @@ class LocalPlannerConfig:
         check_in("planner.frame", self.frame, ("waypoint", "heading"))
         check_in("planner.objective", self.objective, ("exit", "horizon"))
         check_positive("planner.step_cost", self.step_cost)
-        if not isinstance(self.lookahead, int) or self.lookahead < 1:
-            raise ConfigError(f"planner.lookahead must be a positive integer, got {self.lookahead!r}")
+        check_positive("planner.lookahead", self.lookahead)
 
 
 class TrackPredictor:
@@ -113,6 +112,7 @@ class SoloPlanner:
                               f"feature spec has {len(spec.channels)}: {list(spec.channels)}")
         self.stack = FeatureStack.from_spec(spec)  # the model's own layers and parameters, by name
         self.grid = self.stack.grid
+        self.lookahead_cells = max(1, round(self.config.lookahead / self.grid.resolution))  # 2 at 1 m, 20 at 0.1 m
         self.reward_fn = NumpyRewardFunction(net) if net is not None else reward_fn
         self.controller = Controller(self.config.controller)
         self.predictor = predictor
@@ -174,7 +174,7 @@ class SoloPlanner:
         reward = self.reward_fn(features)
         plan = self._plan(reward, inputs.pose, waypoints[0])
         cells = np.array(plan.path)
-        k = min(self.config.lookahead, len(cells) - 1)
+        k = min(self.lookahead_cells, len(cells) - 1)
         target = inputs.pose.to_world(self.grid.cell_to_local(cells[k]))
         tolerance = self.config.goal_tolerance or self.grid.resolution
         goal_distance = float(np.hypot(*(robot.goal - robot.position)))

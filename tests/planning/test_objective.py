@@ -80,3 +80,21 @@ def test_unknown_objective_is_refused_by_name():
     with pytest.raises(ConfigError, match="step_cost"):
         LocalPlannerConfig(step_cost=-1.0)
     assert math.isfinite(LocalPlannerConfig().step_cost)
+
+
+def test_the_lookahead_is_a_distance_whatever_the_cell_size():
+    """2 m ahead: 2 cells of 1 m (the shipped grid, as before), 20 of 0.1 m, 6 of 1/3 m."""
+    import torch
+
+    from solonav.features import FeatureStack, LocalGrid
+    from solonav.irl import RewardNet
+    from solonav.utils.validation import ConfigError
+
+    torch.manual_seed(0)
+    for rows, resolution, cells in ((3, 1.0, 2), (31, 0.1, 20), (9, 1 / 3, 6)):
+        spec = FeatureStack(LocalGrid(rows, rows, resolution)).spec
+        planner = SoloPlanner(RewardNet(), spec)
+        assert planner.lookahead_cells == cells
+    assert SoloPlanner(RewardNet(), spec, LocalPlannerConfig(lookahead=0.1)).lookahead_cells == 1
+    with pytest.raises(ConfigError, match="lookahead"):
+        LocalPlannerConfig(lookahead=0.0)
