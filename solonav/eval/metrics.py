@@ -53,28 +53,31 @@ class EpisodeMetrics:
         return asdict(self)
 
 
-def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
-                   social: SocialDistanceConfig | None = None, *, count_robot: bool = False) -> int:
-    """Entries of the robot into people's social circles over a trajectory (see the module docstring).
-
-    ``count_robot`` counts the robot in each person's density rho when its centre is within ``density_radius`` of
-    theirs (the authors' definition, ``invasions_authors``); by default it is left out (ours, ``invasions``).
-    """
+def invasion_counts(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
+                    social: SocialDistanceConfig | None = None) -> tuple[int, int]:
+    """Entries of the robot into people's social circles over a trajectory (see the module docstring), with the
+    robot left out of each person's density rho (ours, ``invasions``) and counted in it when its centre is within
+    ``density_radius`` of theirs (the authors' definition, ``invasions_authors``); the distances are computed once."""
     social = social or SocialDistanceConfig()
     n = traj.human_pos.shape[1]
     if n == 0:
-        return 0
+        return 0, 0
     pos = traj.human_pos  # (T, N, 2)
     pairwise = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)  # (T, N, N)
     rho = 1.0 + (pairwise <= social.density_radius).sum(axis=2) - 1  # minus the person themself
     centre = np.linalg.norm(pos - traj.robot_pos[:, None], axis=-1)  # (T, N)
-    if count_robot:
-        rho = rho + (centre <= social.density_radius)
-    d_social = social_distance_from_density(rho, social)
     gap = centre - human_radii - robot_radius
-    inside = gap < d_social
-    entries = inside[0].astype(int) + (inside[1:] & ~inside[:-1]).sum(axis=0)
-    return int(entries.sum())
+    counts = []
+    for density in (rho, rho + (centre <= social.density_radius)):
+        inside = gap < social_distance_from_density(density, social)
+        counts.append(int((inside[0].astype(int) + (inside[1:] & ~inside[:-1]).sum(axis=0)).sum()))
+    return counts[0], counts[1]
+
+
+def invasion_count(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
+                   social: SocialDistanceConfig | None = None, *, count_robot: bool = False) -> int:
+    """One of :func:`invasion_counts`: ours, or with ``count_robot`` the authors' definition."""
+    return invasion_counts(traj, robot_radius, human_radii, social)[int(count_robot)]
 
 
 def episode_metrics(traj: Trajectory, robot_radius: float, human_radii: np.ndarray,
@@ -88,9 +91,9 @@ def episode_metrics(traj: Trajectory, robot_radius: float, human_radii: np.ndarr
     discomfort = sum(1 for e in traj.events if e is Event.DISCOMFORT)
     min_sep = float(traj.min_gaps.min()) if len(traj.min_gaps) and np.isfinite(traj.min_gaps).any() else np.inf
     sudden = episode_sudden_changes(traj, robot_goal) if robot_goal is not None else 0
-    return EpisodeMetrics(outcome, float(traj.times[-1]), len(traj.events), path, discomfort, min_sep,
-                          invasion_count(traj, robot_radius, human_radii, social), sudden,
-                          invasion_count(traj, robot_radius, human_radii, social, count_robot=True))
+    ours, authors = invasion_counts(traj, robot_radius, human_radii, social)
+    return EpisodeMetrics(outcome, float(traj.times[-1]), len(traj.events), path, discomfort, min_sep, ours, sudden,
+                          authors)
 
 
 def aggregate(episodes: list[EpisodeMetrics]) -> dict:

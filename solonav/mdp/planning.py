@@ -93,23 +93,24 @@ def plan_on_grid(reward: np.ndarray, start: tuple[int, int], *, horizon: int | N
     return GridPlan(values, path)
 
 
-def reward_to_cost(reward: np.ndarray, step_cost: float) -> np.ndarray:
-    """Each cell's cost of entering it: its reward's shortfall from the map's best, in units of the map's spread,
-    plus ``step_cost`` ((max r - r) / std r + step_cost; ``step_cost`` alone on a flat map).
+def reward_to_cost(reward: np.ndarray) -> np.ndarray:
+    """Each cell's cost of entering it, before the step cost: its reward's shortfall from the map's best, in units
+    of the map's spread ((max r - r) / std r; 0 on a flat map).
 
     Adding a constant to the reward or multiplying it by a positive factor leaves the cost unchanged, so a plan
     on it cannot depend on the reward's level, which maximum-entropy IRL never pins down.
     """
     r = np.asarray(reward, dtype=float)
     spread = float(r.std())
-    shortfall = (r.max() - r) / spread if spread > 1e-12 * max(1.0, float(np.abs(r).max())) else np.zeros_like(r)
-    return shortfall + step_cost
+    if spread > 1e-12 * max(1.0, float(np.abs(r).max())):
+        return (r.max() - r) / spread
+    return np.zeros_like(r)
 
 
 def plan_to_exit(reward: np.ndarray, start: tuple[int, int], exits: np.ndarray, *, step_cost: float = 0.5,
                  exit_cost: np.ndarray | None = None, diagonals: bool = False) -> GridPlan:
     """The cheapest cell path from ``start`` to any exit cell on the cost :func:`reward_to_cost` derives from
-    ``reward`` (the start cell is free; each cell entered costs its cost, a diagonal move sqrt(2) step costs).
+    ``reward`` plus ``step_cost`` per move (a diagonal move sqrt(2) of them; the start cell's cost counts too).
 
     ``exits``: a boolean [H, W] mask of absorbing cells (the goal's cell, or the grid's edge toward it);
     ``exit_cost``: what leaving through each exit still costs (e.g. the straight-line rest of the way at the step
@@ -127,7 +128,7 @@ def plan_to_exit(reward: np.ndarray, start: tuple[int, int], exits: np.ndarray, 
     rest = np.zeros((h, w)) if exit_cost is None else np.asarray(exit_cost, dtype=float)
     # Costs to 1e-9: differences below that (float noise from another route to the same inputs, e.g. poses
     # through ROS messages) cannot flip a near-tie, so the same scene gives the same plan.
-    cost, rest = np.round(reward_to_cost(r, 0.0), 9), np.round(rest, 9)
+    cost, rest = np.round(reward_to_cost(r), 9), np.round(rest, 9)
     moves = [(dr, dc, step_cost * float(np.hypot(dr, dc))) for _, dr, dc in (ACTIONS_8 if diagonals else ACTIONS_4)
              if (dr, dc) != (0, 0)]
     leave = np.where(exits, cost + step_cost + rest, np.inf)  # entering an exit cell, then leaving the grid

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solonav.sim.robot import ActionVW, ActionXY, RobotConfig, clip_unicycle
+from solonav.sim.robot import ActionVW, ActionXY, RobotConfig, clip_acceleration, clip_unicycle
 from solonav.utils.validation import check_positive
 
 
@@ -96,15 +96,12 @@ class Controller:
 
 
 def limit_holonomic(command: ActionXY, robot, robot_config: RobotConfig, dt: float) -> ActionXY:
-    """A holonomic command with its change from the robot's velocity capped at max_linear_accel * dt (if finite)."""
+    """A holonomic command as the simulator will execute it (:func:`solonav.sim.robot.clip_acceleration`: its change
+    from the robot's velocity at most max_linear_accel * dt)."""
     if not math.isfinite(robot_config.max_linear_accel):
         return command
-    velocity = np.array([command.vx, command.vy])
-    delta = velocity - np.asarray(robot.velocity, dtype=float)
-    norm, limit = float(np.hypot(*delta)), robot_config.max_linear_accel * dt
-    if norm <= limit:
-        return command
-    velocity = robot.velocity + delta * (limit / norm)
+    velocity = clip_acceleration(robot_config, np.array([command.vx, command.vy]),
+                                 np.asarray(robot.velocity, dtype=float), dt)
     return ActionXY(float(velocity[0]), float(velocity[1]))
 
 

@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from solonav.features.stack import FeatureSpec
-from solonav.planning.local_planner import DEFAULT_MODELS, LocalPlannerConfig, SoloPlanner
+from solonav.planning.local_planner import DEFAULT_MODELS, LocalPlannerConfig, SoloPlanner, with_safety
 from solonav.utils.validation import ConfigError
 
 SPEC_RECORD = Path(DEFAULT_MODELS["solo"]).with_suffix(".json")
@@ -98,12 +97,9 @@ def handset_policy(weights: Sequence[float] | Mapping[str, float] | None = None,
 
     ``safety=False`` switches the safety check off (``--no-safety``), as for the solo policies.
     """
-    config = config or LocalPlannerConfig()
-    if config.safety.enabled != safety:
-        config = replace(config, safety=replace(config.safety, enabled=safety))
     spec = handset_spec()
     cost = LinearCost(DEFAULT_WEIGHTS if weights is None else weights, spec.channels)
-    return SoloPlanner(None, spec, config, name="solo-handset", reward_fn=cost)
+    return SoloPlanner(None, spec, with_safety(config, safety), name="solo-handset", reward_fn=cost)
 
 
 __all__ = ["DEFAULT_WEIGHTS", "SPEC_RECORD", "LinearCost", "handset_policy", "handset_spec"]

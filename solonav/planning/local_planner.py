@@ -201,8 +201,8 @@ class SoloPlanner:
 
     def _exits(self, pose, waypoint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The exit cells (the waypoint's cell if it is on the grid, else the far edge, and the sides when the grid
-        faces the robot's heading instead of the waypoint) and what
-        leaving from each cell still costs: the straight-line rest of the way at the step cost per cell."""
+        faces the robot's heading instead of the waypoint) and what leaving from each cell still costs: the
+        straight-line rest of the way at the step cost per cell."""
         grid = self.grid
         exits = np.zeros(grid.shape, dtype=bool)
         cell = grid.local_to_cell(pose.to_local(waypoint[None]))[0]
@@ -223,7 +223,8 @@ class SoloPlanner:
         return SocialDistanceLayer().social_distances(inputs)
 
 
-def _config(safety: bool, config: LocalPlannerConfig | None) -> LocalPlannerConfig:
+def with_safety(config: LocalPlannerConfig | None, safety: bool) -> LocalPlannerConfig:
+    """``config`` (default: the defaults) with the safety check on or off (``--no-safety``)."""
     config = config or LocalPlannerConfig()
     if safety == config.safety.enabled:
         return config
@@ -240,14 +241,14 @@ def solo_policy(model: str | Path | None = None, *, learned_prediction: bool = F
     """
     if learned_prediction:
         kwargs["predictor"] = TrackPredictor()
-    return SoloPlanner.from_file(model, name="solo", config=_config(safety, config), **kwargs)
+    return SoloPlanner.from_file(model, name="solo", config=with_safety(config, safety), **kwargs)
 
 
 def solo_dirl_policy(model: str | Path | None = None, *, safety: bool = True,
                      config: LocalPlannerConfig | None = None, **kwargs) -> SoloPlanner:
     """The ``solo-dirl`` policy: SoLo DIRL, the shipped MEDIRL model unless ``model`` is given."""
-    return SoloPlanner.from_file(model, name="solo-dirl", config=_config(safety, config), **kwargs)
+    return SoloPlanner.from_file(model, name="solo-dirl", config=with_safety(config, safety), **kwargs)
 
 
 __all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "TrackPredictor", "solo_dirl_policy",
-           "solo_policy"]
+           "solo_policy", "with_safety"]

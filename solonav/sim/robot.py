@@ -97,6 +97,16 @@ class RobotMotion:
         return RobotMotion(np.zeros(2), heading, 0.0, 0.0)
 
 
+def clip_acceleration(config: RobotConfig, velocity: np.ndarray, prev_velocity: np.ndarray, dt: float) -> np.ndarray:
+    """A holonomic velocity whose change from the previous step's is at most max_linear_accel * dt (if finite)."""
+    if not math.isfinite(config.max_linear_accel):
+        return velocity
+    delta = velocity - prev_velocity
+    limit = config.max_linear_accel * dt
+    norm = math.hypot(delta[0], delta[1])
+    return prev_velocity + delta * (limit / norm) if norm > limit else velocity
+
+
 def clip_unicycle(config: RobotConfig, v: float, w: float, prev_v: float, prev_w: float,
                   dt: float) -> tuple[float, float]:
     """A unicycle's (v, w) within its speed (no reverse unless allowed) and turn-rate limits, and at most the
@@ -122,12 +132,7 @@ def apply_command(config: RobotConfig, command: Command, heading: float, prev: R
         # Leave commands within float32 rounding of v_pref untouched (CrowdNav reproduction is bit-exact).
         if speed > config.v_pref * (1 + 1e-6):
             vel *= config.v_pref / speed
-        if math.isfinite(config.max_linear_accel):
-            delta = vel - prev.velocity
-            limit = config.max_linear_accel * dt
-            norm = math.hypot(delta[0], delta[1])
-            if norm > limit:
-                vel = prev.velocity + delta * (limit / norm)
+        vel = clip_acceleration(config, vel, prev.velocity, dt)
         speed = math.hypot(vel[0], vel[1])
         new_heading = math.atan2(vel[1], vel[0]) if speed > 1e-9 else heading
         return RobotMotion(vel, new_heading, speed, 0.0)

@@ -44,7 +44,7 @@ def test_exit_plan_is_the_cheapest_path_and_ends_at_an_exit(seed):
     step = float(rng.choice([0.1, 0.5, 2.0]))
     rest = rng.random((h, w)) * 2
     plan = plan_to_exit(reward, start, exits, step_cost=step, exit_cost=rest)
-    cost = reward_to_cost(reward, 0.0)
+    cost = reward_to_cost(reward)
     expected = brute_force(cost, start, exits, step, rest)
     assert plan.path[0] == start and exits[plan.path[-1]]
     assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(plan.path, plan.path[1:], strict=False))
