@@ -23,6 +23,10 @@ Per episode (from its :class:`~solonav.sim.world.Trajectory`):
   grid of 1 m cells facing the goal), and every sudden velocity change of a person inside the current segment's
   grid counts (:mod:`solonav.irl.svcr`, default thresholds). SVCR over episodes is their sum over the total
   path length, so a planner's closed-loop SVCR and the demonstrations' SVCR are measured alike.
+
+People absent at a time (``Trajectory.human_active``, a replayed ETH/UCY crowd) are not there: they count in no
+one's density, their circle is never entered, and a sudden change needs the person present at the frame and the
+two before it (appearing is not a change of velocity).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from solonav.irl.svcr import episode_sudden_changes
+from solonav.features.grid import LocalGrid, grid_segments
+from solonav.irl.svcr import episode_sudden_changes, segment_sudden_counts, sudden_by_frame
 from solonav.sim.social import SocialDistanceConfig, social_distance_from_density
 from solonav.sim.world import Event, Trajectory
 
@@ -63,10 +68,11 @@ def invasion_counts(traj: Trajectory, robot_radius: float, human_radii: np.ndarr
     if n == 0:
         return 0, 0
     pos = traj.human_pos  # (T, N, 2)
+    active = traj.human_active if traj.human_active is not None else np.ones(pos.shape[:2], dtype=bool)
     pairwise = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)  # (T, N, N)
-    rho = 1.0 + (pairwise <= social.density_radius).sum(axis=2) - 1  # minus the person themself
+    rho = 1.0 + ((pairwise <= social.density_radius) & active[:, None, :]).sum(axis=2) - active  # minus themself
     centre = np.linalg.norm(pos - traj.robot_pos[:, None], axis=-1)  # (T, N)
-    gap = centre - human_radii - robot_radius
+    gap = np.where(active, centre - human_radii - robot_radius, np.inf)
     counts = []
     for density in (rho, rho + (centre <= social.density_radius)):
         inside = gap < social_distance_from_density(density, social)
@@ -90,10 +96,28 @@ def episode_metrics(traj: Trajectory, robot_radius: float, human_radii: np.ndarr
     path = float(np.sum(np.linalg.norm(np.diff(traj.robot_pos, axis=0), axis=1)))
     discomfort = sum(1 for e in traj.events if e is Event.DISCOMFORT)
     min_sep = float(traj.min_gaps.min()) if len(traj.min_gaps) and np.isfinite(traj.min_gaps).any() else np.inf
-    sudden = episode_sudden_changes(traj, robot_goal) if robot_goal is not None else 0
+    sudden = present_sudden_changes(traj, robot_goal) if robot_goal is not None else 0
     ours, authors = invasion_counts(traj, robot_radius, human_radii, social)
     return EpisodeMetrics(outcome, float(traj.times[-1]), len(traj.events), path, discomfort, min_sep, ours, sudden,
                           authors)
+
+
+def present_sudden_changes(traj: Trajectory, robot_goal: np.ndarray) -> int:
+    """:func:`~solonav.irl.svcr.episode_sudden_changes`, counting only people present at the frame and the two
+    before it (a velocity change needs two steps, a turn-rate change three); the same count when all are present."""
+    if traj.human_active is None:
+        return episode_sudden_changes(traj, robot_goal)
+    if traj.human_pos.shape[1] == 0 or len(traj.times) < 3:
+        return 0
+    grid = LocalGrid()
+    dt = float(traj.times[1] - traj.times[0])
+    sudden = sudden_by_frame(traj.human_pos, traj.human_vel, traj.human_goal, dt)
+    active = traj.human_active
+    steady = active.copy()
+    steady[1:] &= active[:-1]
+    steady[2:] &= active[:-2]
+    segments = grid_segments(grid, traj.robot_pos, robot_goal)
+    return int(segment_sudden_counts(grid, segments, traj.human_pos, sudden & steady).sum())
 
 
 def aggregate(episodes: list[EpisodeMetrics]) -> dict:

@@ -3,7 +3,8 @@ state to every human's velocity for the next step.
 
 ``orca`` (:class:`solonav.sim.orca.ORCAHumans`, one RVO2 planner per human, as CrowdNav) and ``social_force``
 (:class:`solonav.sim.social_force.SocialForceHumans`, vectorised over all humans) are registered here as lazy
-references, so this module stays light and knows neither; both read the world through :class:`CrowdState`.
+references, so this module stays light and knows neither, and so are the ETH/UCY replays ``replay`` and
+``replay_social_force`` (:mod:`solonav.sim.replay`); all read the world through :class:`CrowdState`.
 """
 
 from __future__ import annotations
@@ -52,6 +53,11 @@ HUMAN_POLICIES.register("orca", "solonav.sim.orca:ORCAHumans",
                         description="CrowdNav's ORCA through the real RVO2 library (pyrvo)")
 HUMAN_POLICIES.register("social_force", "solonav.sim.social_force:SocialForceHumans",
                         description="Helbing & Molnar's social force as PedSim implements it, with groups and queues")
+HUMAN_POLICIES.register("replay", "solonav.sim.replay:ReplayHumans",
+                        description="ETH/UCY people exactly on their recorded tracks, never reacting to the robot")
+HUMAN_POLICIES.register("replay_social_force", "solonav.sim.replay:ReplaySocialForceHumans",
+                        description="ETH/UCY people following their recorded routes by the social force, "
+                                    "avoiding a visible robot")
 
 
 def make_human_policy(name: str, params: Any = None, **options: Any) -> HumanPolicy:

@@ -8,7 +8,9 @@ randomness is a local ``np.random.RandomState(seed)``, the same Mersenne-Twister
 Seeds follow CrowdNav: validation case i has seed i, test case i seed 1000 + i, training case i seed 2000 + i.
 
 Every scenario is a ``SCENARIOS`` entry, registered below: the crossings as objects, the scenes of
-:mod:`solonav.sim.scenes` (room, hall) as lazy references, loaded on first use. A new scenario is one factory
+:mod:`solonav.sim.scenes` (room, hall) and the recorded ETH/UCY crowds of :mod:`solonav.sim.replay` (eth, hotel,
+univ, zara1, zara2; 100 val and 100 test cases each, their own ``split_sizes``) as lazy references, loaded on
+first use. A new scenario is one factory
 ``f(seed, **options) -> Scene`` and one ``SCENARIOS.register(name, f)``.
 """
 
@@ -34,28 +36,45 @@ class ScenarioError(ConfigError, RuntimeError):
     since the options asked for (too many people for the scene) are what to change."""
 
 
-def case_seed(split: str, index: int) -> int:
-    """CrowdNav's seed for case ``index`` of ``split`` (val 0+i, test 1000+i, train 2000+i)."""
+def split_size(split: str, scenario: str | None = None) -> int:
+    """The number of cases of ``split``: CrowdNav's (``SPLIT_SIZES``), or the scenario's own where it registered
+    ``split_sizes`` (the ETH/UCY scenes: 100 val and 100 test cases, no train split)."""
     check_in("split", split, SPLIT_OFFSETS)
-    if not (0 <= int(index) < SPLIT_SIZES[split]):
-        raise ConfigError(f"case index must be in [0, {SPLIT_SIZES[split]}) for split {split!r}, got {index!r}")
+    sizes = SCENARIOS.info(scenario).get("split_sizes", SPLIT_SIZES) if scenario is not None else SPLIT_SIZES
+    if split not in sizes:
+        raise ConfigError(f"scenario {scenario!r} has no {split!r} cases (its splits: "
+                          f"{', '.join(f'{k} {v}' for k, v in sizes.items())})")
+    return sizes[split]
+
+
+def _of(scenario: str | None) -> str:
+    return f" of scenario {scenario!r}" if scenario is not None and "split_sizes" in SCENARIOS.info(scenario) else ""
+
+
+def case_seed(split: str, index: int, scenario: str | None = None) -> int:
+    """CrowdNav's seed for case ``index`` of ``split`` (val 0+i, test 1000+i, train 2000+i), the index checked
+    against the split's size (the ``scenario``'s own, where it has one)."""
+    size = split_size(split, scenario)
+    if not (0 <= int(index) < size):
+        raise ConfigError(f"case index must be in [0, {size}) for split {split!r}{_of(scenario)}, got {index!r}")
     return SPLIT_OFFSETS[split] + int(index)
 
 
-def case_range(split: str, start: int, count: int, *, names: tuple[str, str] = ("start", "episodes")) -> range:
-    """The case indices ``start`` .. ``start + count - 1`` of ``split``; a count below 1, a negative start or a
-    range past the end of the split raises ConfigError naming ``names`` (the start's and the count's), so a run
-    is refused before its first episode rather than failing at its last."""
-    check_in("split", split, SPLIT_OFFSETS)
+def case_range(split: str, start: int, count: int, *, names: tuple[str, str] = ("start", "episodes"),
+               scenario: str | None = None) -> range:
+    """The case indices ``start`` .. ``start + count - 1`` of ``split`` (of ``scenario``, which may have its own
+    split sizes); a count below 1, a negative start or a range past the end of the split raises ConfigError naming
+    ``names`` (the start's and the count's), so a run is refused before its first episode rather than failing at
+    its last."""
+    size = split_size(split, scenario)
     start_name, count_name = names
     if count < 1:
         raise ConfigError(f"{count_name} must be >= 1, got {count}")
     if start < 0:
         raise ConfigError(f"{start_name} must be >= 0, got {start}")
-    size = SPLIT_SIZES[split]
     if start + count > size:
-        raise ConfigError(f"case index must be in [0, {size}) for split {split!r}, but {start_name} {start} with "
-                          f"{count_name} {count} reaches case {start + count - 1}")
+        raise ConfigError(f"case index must be in [0, {size}) for split {split!r}{_of(scenario)}, but {start_name} "
+                          f"{start} with {count_name} {count} reaches case {start + count - 1}")
     return range(start, start + count)
 
 
@@ -232,12 +251,18 @@ SCENARIOS.register("square_crossing", square_crossing, description="CrowdNav's s
 SCENARIOS.register("room", "solonav.sim.scenes:room", description="a furnished 10 m x 10 m room with walls")
 SCENARIOS.register("hall", "solonav.sim.scenes:hall",
                    description="the paper's PedSim-like 30 m hall: social force, groups, a queue")
+_REPLAY_SPLITS = {"val": 100, "test": 100}  # solonav.sim.replay.SPLIT_SIZES (a test checks they agree)
+for _name, _what in (("eth", "ETH (biwi_eth; speeds ~1.67x too high, as published)"), ("hotel", "HOTEL (biwi_hotel)"),
+                     ("univ", "UNIV (students001, students003)"), ("zara1", "ZARA1 (crowds_zara01)"),
+                     ("zara2", "ZARA2 (crowds_zara02)")):
+    SCENARIOS.register(_name, f"solonav.sim.replay:{_name}", split_sizes=_REPLAY_SPLITS,
+                       description=f"the recorded crowd of {_what}, replayed (ETH/UCY)")
 
 
 def make_scene(name: str, split: str = "test", index: int = 0, **options: Any) -> Scene:
     """Scene ``index`` of ``split`` for the scenario ``name`` (CrowdNav's seeding), with scenario options."""
     factory = SCENARIOS[name]
-    return factory(case_seed(split, index), **options)
+    return factory(case_seed(split, index, name), **options)
 
 
 __all__ = [
@@ -253,5 +278,6 @@ __all__ = [
     "case_seed",
     "circle_crossing",
     "make_scene",
+    "split_size",
     "square_crossing",
 ]

@@ -11,6 +11,12 @@ One :meth:`World.step` follows CrowdNav's ``CrowdSim.step``:
    the step, CrowdNav's rule), collision, success (the robot's end position within one robot radius of its
    goal), discomfort (closest human gap below ``discomfort_dist``), nothing;
 4. everyone moves and the clock advances by ``time_step``.
+
+Who is present: ``World.human_active`` (N,) says which of the scene's people are in the world now; it is all True
+unless the crowd model changes it (the ETH/UCY replay of :mod:`solonav.sim.replay`, where people appear and leave
+as their recorded tracks do). An absent person is left out of the observation (so of every sensor and policy),
+of ``peek_human_velocities`` and of the collision and discomfort checks; the crowd model parks them far away at
+rest, and the trajectory records the mask (``Trajectory.human_active``) for the metrics.
 """
 
 from __future__ import annotations
@@ -140,6 +146,10 @@ class Observation:
                                 world.robot_config.kinematics, world.motion.v, world.motion.w)
         self.humans = HumanStates(world.human_ids.copy(), world.human_pos.copy(), world.human_vel.copy(),
                                   world.human_radius.copy())
+        if not world.human_active.all():  # absent people (a replayed crowd) are not there to be sensed
+            active = world.human_active
+            self.humans = HumanStates(*(getattr(self.humans, k)[active] for k in ("ids", "positions", "velocities",
+                                                                                  "radii")))
         self._lidar = world.lidar
         self._tracker = world.tracker
         self._obstacles = world.obstacles
@@ -192,6 +202,7 @@ class Trajectory:
     commands: np.ndarray  # (T, 2) the commands as given
     min_gaps: np.ndarray  # (T,) smallest robot-human gap during each step
     events: list[Event]
+    human_active: np.ndarray | None = None  # (T+1, N) who was present (None: everyone, always)
 
 
 class World:
@@ -231,6 +242,7 @@ class World:
         self.human_radius = scene.human_radii.astype(float).copy()
         self.human_v_pref = scene.human_v_pref.astype(float).copy()
         self.human_reach_time = np.full(n, np.nan)
+        self.human_active = np.ones(n, dtype=bool)
         self.human_policy.reset(self)
         self._frames: list[tuple] = []
         self._commands: list[tuple[float, float]] = []
@@ -260,11 +272,12 @@ class World:
         peek = getattr(self.human_policy, "peek_velocities", None)
         if peek is None:
             raise NotImplementedError(f"{type(self.human_policy).__name__} cannot be queried ahead of a step")
-        return np.asarray(peek(self), dtype=float)
+        return np.asarray(peek(self), dtype=float)[self.human_active]
 
     def _record(self) -> None:
         self._frames.append((self.time, self.robot_pos.copy(), self.robot_vel.copy(), self.robot_heading,
-                             self.human_pos.copy(), self.human_vel.copy(), self.human_goal.copy()))
+                             self.human_pos.copy(), self.human_vel.copy(), self.human_goal.copy(),
+                             self.human_active.copy()))
 
     # --- one step ----------------------------------------------------------------------------------
     def step(self, command: Command | tuple[float, float]) -> StepResult:
@@ -284,6 +297,7 @@ class World:
             rel = self.human_pos - self.robot_pos
             rel_end = rel + (self.human_vel - motion.velocity) * dt
             gaps = point_segment_distance(np.zeros(2), rel, rel_end) - self.human_radius - self.robot_config.radius
+            gaps = np.where(self.human_active, gaps, math.inf)  # nobody collides with an absent person
             collision_idx = np.flatnonzero(gaps < 0)
             min_gap = float(gaps.min())
         else:
@@ -342,20 +356,25 @@ class World:
     # --- results -----------------------------------------------------------------------------------
     def trajectory(self) -> Trajectory:
         """The episode so far as arrays."""
-        t, rp, rv, rh, hp, hv, hg = zip(*self._frames, strict=True)
+        t, rp, rv, rh, hp, hv, hg, active = zip(*self._frames, strict=True)
         n = len(self.human_ids)
+        active = np.array(active).reshape(len(t), n)
         return Trajectory(
             times=np.array(t), robot_pos=np.array(rp), robot_vel=np.array(rv), robot_heading=np.array(rh),
             human_pos=np.array(hp).reshape(len(t), n, 2), human_vel=np.array(hv).reshape(len(t), n, 2),
             human_goal=np.array(hg).reshape(len(t), n, 2),
             commands=np.array(self._commands, dtype=float).reshape(-1, 2),
             min_gaps=np.array(self._gaps, dtype=float), events=list(self._events),
+            human_active=None if active.all() else active,
         )
 
 
 def scene_time_limit(scene: Scene, config: WorldConfig) -> float:
     """CrowdNav's time limit, or for a longer crossing (the 20 m hall) enough time to cross it slowly: at least
-    ``2.5 x`` the straight-line travel time at ``v_pref`` plus 5 s."""
+    ``2.5 x`` the straight-line travel time at ``v_pref`` plus 5 s; a scene that sets ``extras["time_limit"]`` (the
+    ETH/UCY replay, whose recorded window is that long) gets exactly that."""
+    if scene.extras.get("time_limit") is not None:
+        return float(scene.extras["time_limit"])
     distance = float(np.linalg.norm(np.asarray(scene.robot_goal) - np.asarray(scene.robot_start)))
     return max(config.time_limit, 2.5 * distance / config.robot.v_pref + 5.0)
 

@@ -19,18 +19,21 @@ from solonav.utils.validation import ConfigError
 
 def test_the_built_in_scenarios_and_crowd_models_are_registered_by_name():
     assert isinstance(SCENARIOS, Registry) and isinstance(HUMAN_POLICIES, Registry)
-    assert list(SCENARIOS) == ["circle_crossing", "hall", "room", "square_crossing"]
+    assert list(SCENARIOS) == ["circle_crossing", "eth", "hall", "hotel", "room", "square_crossing", "univ", "zara1",
+                               "zara2"]
     assert sorted(SCENARIOS) == list(SCENARIOS)  # argparse's choices=sorted(SCENARIOS)
-    assert list(HUMAN_POLICIES) == ["orca", "social_force"]
+    assert list(HUMAN_POLICIES) == ["orca", "replay", "replay_social_force", "social_force"]
     assert all(SCENARIOS.info(name)["description"] for name in SCENARIOS)
     assert all(HUMAN_POLICIES.info(name)["description"] for name in HUMAN_POLICIES)
     assert type(make_human_policy("orca")).__name__ == "ORCAHumans"
     assert make_human_policy("orca", safety_space=0.1).params.safety_space == 0.1
-    with pytest.raises(ConfigError, match="unknown scenario 'moon'; known: circle_crossing, hall, room"):
+    with pytest.raises(ConfigError, match="unknown scenario 'moon'; known: circle_crossing, eth, hall, hotel, room"):
         make_scene("moon")
-    with pytest.raises(ConfigError, match="unknown human policy 'teleport'; known: orca, social_force"):
+    with pytest.raises(ConfigError,
+                       match="unknown human policy 'teleport'; known: orca, replay, replay_social_force, social_force"):
         make_human_policy("teleport")
-    with pytest.raises(ConfigError, match=r"humans.policy must be one of \['orca', 'social_force'\], got 'teleport'"):
+    with pytest.raises(ConfigError, match=r"humans.policy must be one of \['orca', 'replay', 'replay_social_force', "
+                                          r"'social_force'\], got 'teleport'"):
         HumanConfig(policy="teleport")
     with pytest.raises(ConfigError, match="unknown orca option"):
         make_human_policy("orca", speed=2.0)
