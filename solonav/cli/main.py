@@ -31,12 +31,12 @@ def _policy_options(args: argparse.Namespace) -> dict:
 MAX_EPISODES = 100_000  # every episode's result stays in memory until the summary
 
 
-def _case_range(split: str, start: int, episodes: int) -> range:
-    """The cases --start .. --start + --episodes - 1 of the split, refused before any episode runs if they leave it
-    or number more than MAX_EPISODES."""
+def _case_range(split: str, start: int, episodes: int, scenario: str | None = None) -> range:
+    """The cases --start .. --start + --episodes - 1 of the split (of ``scenario``, which may have its own split
+    sizes), refused before any episode runs if they leave it or number more than MAX_EPISODES."""
     from solonav.sim.scenarios import case_range
 
-    cases = case_range(split, start, episodes, names=("--start", "--episodes"))
+    cases = case_range(split, start, episodes, names=("--start", "--episodes"), scenario=scenario)
     if episodes > MAX_EPISODES:
         raise ConfigError(f"--episodes must be at most {MAX_EPISODES} (each result is kept for the summary), "
                           f"got {episodes}")
@@ -50,7 +50,7 @@ def _specs(args: argparse.Namespace):
     from solonav.sim.scenarios import make_scene
 
     options = (("human_num", args.humans),) if args.humans is not None else ()
-    cases = _case_range(args.split, args.start, args.episodes)
+    cases = _case_range(args.split, args.start, args.episodes, args.scenario)
     make_scene(args.scenario, args.split, args.start, **dict(options))
     return [EpisodeSpec(args.scenario, args.split, i, options) for i in cases]
 

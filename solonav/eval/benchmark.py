@@ -12,6 +12,10 @@ executor, because each episode is fully determined by its case and the method.
 
 Settings are CrowdNav's: ``invisible`` (the humans ignore the robot; ORCA's safety space 0) and ``visible``
 (they react to it; ORCA's safety space 0.15). Rates carry 95 % Wilson intervals.
+
+Table IV (:mod:`solonav.eval.table4`): the same machinery on the recorded ETH/UCY scenes (``REPLAY_SCENARIOS``, their
+own 100 test cases): ``invisible`` is the pure replay (``replay``: the recorded people never react), ``visible`` the
+people following their recorded routes by the social force, avoiding the robot (``replay_social_force``).
 """
 
 from __future__ import annotations
@@ -37,6 +41,9 @@ from solonav.utils.validation import ConfigError, check_in
 
 SETTINGS = ("visible", "invisible")
 SCENARIOS = ("circle_crossing", "square_crossing")
+REPLAY_SCENARIOS = ("eth", "hotel", "univ", "zara1", "zara2")
+REPLAY_CROWDS = {"invisible": "replay", "visible": "replay_social_force"}  # setting -> crowd model of a replay scene
+TABLE4_METHODS = ("solo", "solo-dirl", "sarl", "lstm-rl", "cadrl", "orca", "social-force")
 FORMAT_VERSION = 2  # 2: episode lines carry invasions_authors and safety_overrides
 KINEMATICS = ("holonomic", "unicycle")
 
@@ -138,29 +145,42 @@ class BenchmarkConfig:
         for setting in self.settings:
             check_in("setting", setting, SETTINGS)
         for scenario in self.scenarios:
-            check_in("scenario", scenario, SCENARIOS)
+            check_in("scenario", scenario, SCENARIOS + REPLAY_SCENARIOS)
         if not self.methods or not self.settings or not self.scenarios:
             raise ConfigError("methods, settings and scenarios must each name at least one")
+        from solonav.sim.scenarios import case_range
+
+        for scenario in self.scenarios:  # the recorded scenes have 100 test cases: refused now, not at case 100
+            case_range(self.split, 0, self.episodes, scenario=scenario)
 
 
-def world_config(setting: str, kinematics: str = "holonomic"):
+def world_config(setting: str, kinematics: str = "holonomic", scenario: str | None = None):
     """CrowdNav's world (5 ORCA humans) with the robot visible or not: CrowdNav's holonomic robot, or the
-    Fetch-like unicycle (``kinematics="unicycle"``, :meth:`~solonav.sim.robot.RobotConfig.fetch`)."""
+    Fetch-like unicycle (``kinematics="unicycle"``, :meth:`~solonav.sim.robot.RobotConfig.fetch`). For a recorded
+    ``scenario`` (``REPLAY_SCENARIOS``), its crowd model by the setting (``REPLAY_CROWDS``) and its time limit."""
     from solonav.sim.robot import RobotConfig
-    from solonav.sim.world import WorldConfig
+    from solonav.sim.world import WorldConfig, scenario_world_config
 
     check_in("kinematics", kinematics, KINEMATICS)
     visible = setting == "visible"
-    return WorldConfig(robot=RobotConfig.fetch(visible) if kinematics == "unicycle" else RobotConfig(visible=visible))
+    config = WorldConfig(robot=RobotConfig.fetch(visible) if kinematics == "unicycle" else RobotConfig(visible=visible))
+    if scenario in REPLAY_SCENARIOS:
+        config = scenario_world_config(scenario, config, human_policy=REPLAY_CROWDS[setting])
+    return config
 
 
 def group_header(method: Method, setting: str, scenario: str, split: str) -> dict:
     from solonav import __version__
 
-    return {"format": FORMAT_VERSION, "method": method.key, "policy": method.policy,
-            "options": method.options_for(setting), "weights_sha256": file_digest(method.weights),
-            "kinematics": method.kinematics, "setting": setting, "scenario": scenario, "split": split,
-            "solonav": __version__}
+    header = {"format": FORMAT_VERSION, "method": method.key, "policy": method.policy,
+              "options": method.options_for(setting), "weights_sha256": file_digest(method.weights),
+              "kinematics": method.kinematics, "setting": setting, "scenario": scenario, "split": split,
+              "solonav": __version__}
+    if scenario in REPLAY_SCENARIOS:  # the cases and the crowd model of a recorded scene
+        from solonav.sim.replay import CASES_VERSION
+
+        header.update(cases_version=CASES_VERSION, crowd=REPLAY_CROWDS[setting])
+    return header
 
 
 def _open_groups(config: BenchmarkConfig, out: Path) -> list[tuple[Method, str, str, GroupFile]]:
@@ -188,7 +208,7 @@ def _missing_results(config: BenchmarkConfig, method: Method, setting: str, scen
     if not missing:
         return ()
     factory = policy_factory(method.policy, **method.options_for(setting))
-    wc = world_config(setting, method.kinematics)
+    wc = world_config(setting, method.kinematics, scenario)
     if config.ray_address:
         return ray_episodes(factory, missing, wc, config.ray_address)
     return iter_episodes(factory, missing, wc, workers=config.workers)
@@ -218,12 +238,18 @@ def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
     wall = time.perf_counter() - t0
     rows = [summarize_group(method, setting, scenario, group, config.episodes)
             for method, setting, scenario, group in groups]
-    write_table2(rows, out)
+    crossing = [r for r in rows if r["scenario"] in SCENARIOS]
+    if crossing:
+        write_table2(crossing, out)
+    if len(crossing) < len(rows):
+        from solonav.eval.table4 import write_table4
+
+        write_table4([r for r in rows if r["scenario"] in REPLAY_SCENARIOS], out, config.split)
     summary = {"rows": rows, "episodes_run": ran, "episodes_reused": finished, "wall_time_s": round(wall, 1)}
-    figure = write_figure5(config, out)
+    figure = write_figure5(config, out) if crossing else None
     if figure is not None:
         summary["figure5"] = str(figure)
-    if config.table3:
+    if config.table3 and crossing:
         summary["table3"] = write_table3(config, out, rows, log)
     atomic_write_text(out / "summary.json", json.dumps(nan_to_null(summary), indent=2) + "\n")
     return summary
