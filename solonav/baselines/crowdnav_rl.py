@@ -40,11 +40,20 @@ LOOKAHEADS = ("cv", "oracle")
 
 
 # --- reward -----------------------------------------------------------------------------------------------------
-def lookahead_reward(robot_pos: torch.Tensor, goal: torch.Tensor, robot_radius: float, human_pos: torch.Tensor,
-                     human_radii: torch.Tensor, dt: float) -> torch.Tensor:
-    """CrowdNav's ``compute_reward`` (:data:`~solonav.sim.crowdnav_reward.CROWDNAV_REWARD`) at the end positions,
-    for ``A`` candidate robot positions ``(A, 2)``."""
-    gaps = torch.cdist(robot_pos, human_pos) - robot_radius - human_radii.unsqueeze(0)  # (A, N)
+def lookahead_reward(robot_pos: torch.Tensor, goal: torch.Tensor, robot_radius: float | torch.Tensor,
+                     human_pos: torch.Tensor, human_radii: torch.Tensor, dt: float, batch: int = 1) -> torch.Tensor:
+    """CrowdNav's ``compute_reward`` (:data:`~solonav.sim.crowdnav_reward.CROWDNAV_REWARD`) at the end positions.
+
+    ``robot_pos`` ``(B * A, 2)``: ``A`` candidate robot positions in each of ``batch`` situations, whose humans are
+    ``human_pos`` ``(B, N, 2)`` (or ``(N, 2)`` for one), radii ``(B, N)``; ``goal`` ``(2,)`` or ``(B * A, 2)``,
+    ``robot_radius`` a number or ``(B * A,)``. Returns ``(B * A,)``.
+    """
+    human_pos = human_pos.reshape(batch, -1, 2)
+    radii = human_radii.reshape(batch, 1, -1)
+    robot_radius = torch.as_tensor(robot_radius, dtype=robot_pos.dtype)
+    per_robot = robot_pos.reshape(batch, -1, 2)
+    gaps = (torch.cdist(per_robot, human_pos) - radii).reshape(robot_pos.shape[0], -1) \
+        - robot_radius.reshape(-1, 1)  # (B * A, N)
     dmin = gaps.min(dim=1).values
     reaching = torch.linalg.norm(robot_pos - goal, dim=1) < robot_radius
     reward = torch.where(dmin < DISCOMFORT_DIST, (dmin - DISCOMFORT_DIST) * CROWDNAV_REWARD.discomfort_factor * dt,
@@ -113,33 +122,48 @@ class ValueNetworkPolicy:
     def action_values(self, observation: Observation) -> torch.Tensor:
         """``reward + gamma^(dt * v_pref) * V(s')`` for all actions, ``(A,)``, in one forward pass."""
         assert self.info is not None and self.actions is not None
-        dt = self.info.time_step
         self_state, humans = full_states(observation)
-        s = torch.as_tensor(self_state, dtype=torch.float64)
-        h = torch.as_tensor(humans, dtype=torch.float64)
-        speeds = torch.as_tensor(self.actions.speeds, dtype=torch.float64)
-        rotations = torch.as_tensor(self.actions.rotations, dtype=torch.float64)
-        kinematics = observation.robot.kinematics
-        if kinematics == "holonomic":
-            theta = torch.full_like(speeds, float(s[8]))
-            heading = rotations
-        else:
-            theta = s[8] + rotations
-            heading = theta
-        vel = torch.stack([speeds * torch.cos(heading), speeds * torch.sin(heading)], dim=1)  # (A, 2)
-        pos = s[0:2].unsqueeze(0) + vel * dt
-        n_actions = len(speeds)
-        next_self = torch.cat([pos, vel, s[4:8].expand(n_actions, 4), theta.unsqueeze(1)], dim=1)
-        if self.lookahead == "oracle" and len(observation.humans):
-            assert self.world is not None
-            velocity = torch.as_tensor(self.world.peek_human_velocities(), dtype=torch.float64)
-        else:
-            velocity = h[:, 2:4]  # constant velocity
-        next_humans = torch.cat([h[:, 0:2] + velocity * dt, velocity, h[:, 4:5]], dim=1)
-        reward = lookahead_reward(pos, s[5:7].unsqueeze(0), float(s[4]), next_humans[:, 0:2], next_humans[:, 4], dt)
-        states = rotate(next_self, next_humans.unsqueeze(0).expand(n_actions, -1, -1), kinematics).float()
-        next_values = self.net(states).squeeze(1).double()
-        return reward + self.gamma ** (dt * float(s[7])) * next_values
+        velocity = (self.world.peek_human_velocities() if self.lookahead == "oracle" and len(observation.humans)
+                    and self.world is not None else humans[:, 2:4])
+        return lookahead_values(self.net, self_state[None], humans[None], velocity[None], self.actions,
+                                self.info.time_step, observation.robot.kinematics, self.gamma)[0]
+
+
+@torch.no_grad()
+def lookahead_values(net: nn.Module, self_states: np.ndarray, humans: np.ndarray, human_velocities: np.ndarray,
+                     actions: ActionSpace, dt: float, kinematics: str, gamma: float = GAMMA) -> torch.Tensor:
+    """The one-step lookahead scores of every action in ``B`` situations at once, ``(B, A)``: one forward pass.
+
+    ``self_states`` ``(B, 9)`` and ``humans`` ``(B, N, 5)`` are CrowdNav's full states (:func:`full_states`),
+    ``human_velocities`` ``(B, N, 2)`` how the humans move over the step (their current velocities for the
+    constant-velocity lookahead, the simulator's answer for the oracle). Batching many episodes' steps into one
+    call is what the vectorised trainer (:mod:`solonav.baselines.vec_train`) does; the policy calls it with B = 1.
+    """
+    s = torch.as_tensor(self_states, dtype=torch.float64)
+    h = torch.as_tensor(humans, dtype=torch.float64)
+    b, n = h.shape[:2]
+    speeds = torch.as_tensor(actions.speeds, dtype=torch.float64)
+    rotations = torch.as_tensor(actions.rotations, dtype=torch.float64)
+    n_actions = len(speeds)
+    if kinematics == "holonomic":
+        theta = s[:, 8:9].expand(b, n_actions)
+        heading = rotations.expand(b, n_actions)
+    else:
+        theta = s[:, 8:9] + rotations
+        heading = theta
+    vel = torch.stack([speeds * torch.cos(heading), speeds * torch.sin(heading)], dim=2)  # (B, A, 2)
+    pos = s[:, None, 0:2] + vel * dt
+    next_self = torch.cat([pos, vel, s[:, None, 4:8].expand(b, n_actions, 4), theta.unsqueeze(2)], dim=2)
+    velocity = torch.as_tensor(human_velocities, dtype=torch.float64).reshape(b, n, 2)
+    next_humans = torch.cat([h[..., 0:2] + velocity * dt, velocity, h[..., 4:5]], dim=2)  # (B, N, 5)
+    reward = lookahead_reward(pos.reshape(b * n_actions, 2), s[:, 5:7].repeat_interleave(n_actions, 0),
+                              s[:, 4].repeat_interleave(n_actions, 0), next_humans[..., 0:2],
+                              next_humans[..., 4], dt, batch=b).reshape(b, n_actions)
+    states = rotate(next_self.reshape(b * n_actions, 9),
+                    next_humans.unsqueeze(1).expand(b, n_actions, n, 5).reshape(b * n_actions, n, 5),
+                    kinematics).float()
+    next_values = net(states).reshape(b, n_actions).double()
+    return reward + gamma ** (dt * s[:, 7:8]) * next_values
 
 
 # --- saving -----------------------------------------------------------------------------------------------------

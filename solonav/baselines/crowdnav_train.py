@@ -108,27 +108,46 @@ def collect_il_data(n_episodes: int, scenario: str = "circle_crossing", split: s
                        outcomes, steps)
 
 
+class SGDStep:
+    """One SGD step (momentum 0.9, CrowdNav's optimiser) on the MSE of ``net``'s values; returns the loss.
+
+    ``compile=True`` runs the loss and its gradient through ``torch.compile`` (the same arithmetic, fused: about
+    1.5x faster for SARL on CPU; the first steps pay the compilation, ~20 s).
+    """
+
+    def __init__(self, net: nn.Module, lr: float, momentum: float = 0.9, compile: bool = False) -> None:
+        self.net = net
+        self.optimizer = torch.optim.SGD(net.parameters(), lr=lr, momentum=momentum)
+
+        def loss(states: torch.Tensor, values: torch.Tensor) -> torch.Tensor:
+            return nn.functional.mse_loss(net(states).squeeze(1), values)
+
+        self.loss = torch.compile(loss, dynamic=False) if compile else loss
+
+    def __call__(self, states: torch.Tensor, values: torch.Tensor) -> float:
+        self.net.train()
+        self.optimizer.zero_grad()
+        loss = self.loss(states, values)
+        loss.backward()
+        self.optimizer.step()
+        self.net.eval()
+        return loss.item()
+
+
 def fit_value_net(net: nn.Module, states: torch.Tensor, values: torch.Tensor, epochs: int = 50,
-                  lr: float = 0.01, batch_size: int = 100, seed: int = 0) -> list[float]:
+                  lr: float = 0.01, batch_size: int = 100, seed: int = 0, compile: bool = False) -> list[float]:
     """Fit ``net`` to ``values`` with MSE by SGD with momentum 0.9 (CrowdNav's trainer); per-epoch mean losses."""
     generator = torch.Generator().manual_seed(seed)
-    optimizer = torch.optim.SGD(net.parameters(), lr=lr, momentum=0.9)
-    criterion = nn.MSELoss()
+    step = SGDStep(net, lr, compile=compile)
     losses = []
-    net.train()
     for _ in range(epochs):
         order = torch.randperm(len(states), generator=generator)
         total, count = 0.0, 0
         for start in range(0, len(states), batch_size):
             idx = order[start:start + batch_size]
-            optimizer.zero_grad()
-            loss = criterion(net(states[idx]).squeeze(1), values[idx])
-            loss.backward()
-            optimizer.step()
-            total += loss.item() * len(idx)
+            total += step(states[idx], values[idx]) * len(idx)
             count += len(idx)
         losses.append(total / max(count, 1))
-    net.eval()
     return losses
 
 
@@ -190,6 +209,64 @@ class RLConfig:
     validation_cases: int = 100
 
 
+def epsilon_at(rl: RLConfig, episode: int) -> float:
+    """CrowdNav's exploration rate at RL episode ``episode``: linear from start to end over ``epsilon_decay``."""
+    if episode >= rl.epsilon_decay:
+        return rl.epsilon_end
+    return rl.epsilon_start + (rl.epsilon_end - rl.epsilon_start) / rl.epsilon_decay * episode
+
+
+@torch.no_grad()
+def td_targets(target: nn.Module, episodes: Sequence[torch.Tensor], rewards: Sequence[Sequence[float]],
+               discount: float) -> list[torch.Tensor]:
+    """CrowdNav's value targets ``r_t + discount * V_target(s_{t+1})`` of each episode (the last step: ``r``).
+
+    ``episodes``: each episode's joint states ``(T + 1, N, 13)``, the last the state after the end; one
+    target-network forward pass serves them all (grouped by the number of humans).
+    """
+    out: list[torch.Tensor | None] = [None] * len(episodes)
+    groups: dict[int, list[int]] = {}
+    for i, states in enumerate(episodes):
+        groups.setdefault(states.shape[1], []).append(i)
+    for members in groups.values():
+        next_values = target(torch.cat([episodes[i][1:] for i in members])).squeeze(1)
+        offset = 0
+        for i in members:
+            steps = len(episodes[i]) - 1
+            values = torch.tensor(np.asarray(rewards[i]), dtype=torch.float32) \
+                + discount * next_values[offset:offset + steps]
+            values[-1] = float(rewards[i][-1])
+            out[i] = values
+            offset += steps
+    return out  # type: ignore[return-value]
+
+
+class ModelSelection:
+    """Keeps the weights of ``net`` with the best validation result (success, then time) as they are added."""
+
+    def __init__(self, net: nn.Module, t0: float, progress: Callable[[int, dict], None] | None = None) -> None:
+        self.net = net
+        self.t0 = t0
+        self.progress = progress
+        self.evaluations: list[dict] = []
+        self.best: tuple | None = None
+        self.kept: dict | None = None
+        self.best_state = copy.deepcopy(net.state_dict())
+
+    def add(self, episode: int, validation: dict) -> dict:
+        """Record ``validation`` (of the weights after ``episode`` RL episodes); keep the weights if best."""
+        result = {"episode": episode, "seconds": round(time.perf_counter() - self.t0, 1), **validation}
+        self.evaluations.append(result)
+        score = (result["success"], -(result["time"] or math.inf))
+        if self.best is None or score > self.best:
+            self.best, self.kept = score, result
+            self.best_state = copy.deepcopy(self.net.state_dict())
+            result["best"] = True
+        if self.progress is not None:
+            self.progress(episode, result)
+        return result
+
+
 def run_value_episode(world: World, policy: ValueNetworkPolicy, scene, gamma: float = GAMMA,
                       ) -> tuple[list[torch.Tensor], list[float], Event, float]:
     """One episode of ``policy``: the joint states it saw (and the last), CrowdNav rewards, the end event, time."""
@@ -246,82 +323,96 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
     world = World(config or il_world_config())
     target = copy.deepcopy(net).eval()
     policy = ValueNetworkPolicy(net, seed=seed, lookahead=lookahead)
-    optimizer = torch.optim.SGD(net.parameters(), lr=rl.lr, momentum=0.9)
-    criterion = nn.MSELoss()
+    step = SGDStep(net, rl.lr)
     memory = memory if memory is not None else ReplayMemory(rl.capacity)
     generator = torch.Generator().manual_seed(seed)
     discount = gamma ** (world.time_step * world.robot_config.v_pref)
     outcomes: dict[str, int] = {}
     losses: list[float] = []
-    evaluations: list[dict] = []
-    best: tuple | None = None
-    kept: dict | None = None
-    best_state = copy.deepcopy(net.state_dict())
     t0 = time.perf_counter()
+    selection = ModelSelection(net, t0, progress)
 
     def evaluate(episode: int) -> None:
-        nonlocal best, best_state, kept
-        result = {"episode": episode, "seconds": round(time.perf_counter() - t0, 1),
-                  **validate(policy, rl.validation_cases, scenario, config, scenario_options)}
-        evaluations.append(result)
-        score = (result["success"], -(result["time"] or math.inf))
-        if best is None or score > best:
-            best, kept = score, result
-            best_state = copy.deepcopy(net.state_dict())
-            result["best"] = True
-        if progress is not None:
-            progress(episode, result)
+        selection.add(episode, validate(policy, rl.validation_cases, scenario, config, scenario_options))
 
     if rl.validation_cases:
         evaluate(0)  # the starting (IL) weights, as CrowdNav validates before RL
     for episode in range(rl.episodes):
-        policy.epsilon = (rl.epsilon_end if episode >= rl.epsilon_decay else
-                          rl.epsilon_start + (rl.epsilon_end - rl.epsilon_start) / rl.epsilon_decay * episode)
+        policy.epsilon = epsilon_at(rl, episode)
         net.eval()
         scene = make_scene(scenario, "train", start + episode, **(scenario_options or {}))
         states, rewards, event, _ = run_value_episode(world, policy, scene, gamma)
         outcomes[event.value] = outcomes.get(event.value, 0) + 1
         if event in (Event.SUCCESS, Event.COLLISION):
-            with torch.no_grad():
-                next_values = target(torch.stack(states[1:])).squeeze(1)
-            targets = torch.as_tensor(rewards, dtype=torch.float32) + discount * next_values
-            targets[-1] = rewards[-1]
-            memory.push(torch.stack(states[:-1]), targets)
+            episode_states = torch.stack(states)
+            memory.push(episode_states[:-1], td_targets(target, [episode_states], [rewards], discount)[0])
         if len(memory) >= rl.batch_size:
-            net.train()
-            total = 0.0
-            for _ in range(rl.train_batches):
-                batch_states, batch_values = memory.sample(rl.batch_size, generator)
-                optimizer.zero_grad()
-                loss = criterion(net(batch_states).squeeze(1), batch_values)
-                loss.backward()
-                optimizer.step()
-                total += loss.item()
-            losses.append(total / rl.train_batches)
-            net.eval()
+            losses.append(float(np.mean([step(*memory.sample(rl.batch_size, generator))
+                                         for _ in range(rl.train_batches)])))
         if (episode + 1) % rl.target_update_interval == 0:
             target.load_state_dict(net.state_dict())
         if rl.validation_cases and ((episode + 1) % rl.evaluation_interval == 0 or episode + 1 == rl.episodes):
             evaluate(episode + 1)
     return {"episodes": rl.episodes, "outcomes": outcomes, "losses": losses,
-            "seconds": time.perf_counter() - t0, "memory": len(memory), "evaluations": evaluations,
-            "kept": kept, "best_state": best_state}
+            "seconds": time.perf_counter() - t0, "memory": len(memory), "evaluations": selection.evaluations,
+            "kept": selection.kept, "best_state": selection.best_state}
 
 
-def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, seed: int, scenario_options: dict,
-              lookahead: str, say: Callable[[str], None]) -> dict:
+@dataclass(frozen=True)
+class Parallel:
+    """How the trainer runs: ``workers`` rollout processes (0: this process), or Ray actors at ``ray`` (``"local"``
+    or a cluster address); ``episodes_per_round`` episodes stepped together between learning steps (CrowdNav's
+    ``sample_episodes``); ``compile``: the SGD step through ``torch.compile``. ``Parallel()`` (the default) is
+    CrowdNav's loop exactly, one episode at a time in this process (:func:`train_rl`); anything else runs
+    :func:`solonav.baselines.vec_train.train_rl_together`."""
+
+    workers: int = 0
+    ray: str | None = None
+    episodes_per_round: int = 1
+    compile: bool = False
+
+    @property
+    def sequential(self) -> bool:
+        return self.workers <= 1 and self.ray is None and self.episodes_per_round == 1 and not self.compile
+
+    def record(self) -> dict:
+        return {"workers": self.workers, "ray": self.ray, "episodes_per_round": self.episodes_per_round,
+                "compile": self.compile}
+
+
+def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, seed: int, kind: str,
+              lookahead: str, say: Callable[[str], None], parallel: Parallel, rollouts=None) -> dict:
     """One RL phase of :func:`train_baseline` or :func:`continue_training`: run it, keep the best weights in
     ``net``, and return the phase's record (losses averaged per 100 episodes)."""
     def progress(episode: int, result: dict) -> None:
         say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
             f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
 
-    run = train_rl(net, rl, start=start, memory=memory, seed=seed, scenario_options=scenario_options,
-                   lookahead=lookahead, progress=progress)
+    scenario_options = training_scenario_options(kind)
+    if rollouts is None:
+        run = train_rl(net, rl, start=start, memory=memory, seed=seed, scenario_options=scenario_options,
+                       lookahead=lookahead, progress=progress)
+    else:
+        from solonav.baselines.vec_train import train_rl_together
+
+        run = train_rl_together(net, rollouts, rl, start=start, memory=memory, seed=seed,
+                                episodes_per_round=parallel.episodes_per_round, compile=parallel.compile,
+                                progress=progress)
     net.load_state_dict(run.pop("best_state"))
     losses = run.pop("losses")
     return {**run, "config": rl.__dict__, "lookahead": lookahead, "cases": [start, start + rl.episodes],
             "losses_every_100": [round(float(np.mean(losses[i:i + 100])), 6) for i in range(0, len(losses), 100)]}
+
+
+def _open_rollouts(kind: str, lookahead: str, parallel: Parallel):
+    """The rollout workers of a non-sequential ``parallel`` (None for CrowdNav's sequential loop)."""
+    if parallel.sequential:
+        return None
+    from solonav.baselines.vec_train import RolloutSetting, make_rollouts
+
+    setting = RolloutSetting(kind, scenario_options=tuple(training_scenario_options(kind).items()),
+                             lookahead=lookahead)
+    return make_rollouts(setting, parallel.workers, parallel.ray)
 
 
 def training_scenario_options(kind: str) -> dict:
@@ -333,32 +424,48 @@ def training_scenario_options(kind: str) -> dict:
 def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 3000, il_epochs: int = 50,
                    il_lr: float = 0.01, rl: RLConfig | None = RLConfig(), lookahead: str = "oracle",
                    seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
-                   ) -> tuple[nn.Module, dict, ReplayMemory]:
+                   parallel: Parallel = Parallel()) -> tuple[nn.Module, dict, ReplayMemory]:
     """CrowdNav's whole training of a ``kind`` network: IL from ORCA episodes, then RL (``rl=None``: IL only).
 
     IL runs train cases ``0 .. il_episodes - 1``, RL the cases after them, so no case is seen twice. CADRL's cases
     have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five; the robot is
     holonomic and invisible (CrowdNav's ``env.config``). The saved weights are RL's best on validation (success
     rate, then time, every ``rl.evaluation_interval`` episodes), the record says which. ``command``, the command
-    line that ran this (``solonav baselines train ...``), is kept in the record.
+    line that ran this (``solonav baselines train ...``), is kept in the record. ``parallel`` says how the work
+    is spread (:class:`Parallel`; the default is CrowdNav's loop, one episode at a time).
     """
     say = log or (lambda message: None)
     torch.manual_seed(seed)
     net = make_value_net(kind)
     options = training_scenario_options(kind)
+    rollouts = _open_rollouts(kind, lookahead, parallel)
+    try:
+        return _train_baseline(kind, net, options, rollouts, out, il_episodes, il_epochs, il_lr, rl, lookahead, seed,
+                               say, command, parallel)
+    finally:
+        if rollouts is not None:
+            rollouts.close()
+
+
+def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts, out: str | Path | None, il_episodes: int,
+                    il_epochs: int, il_lr: float, rl: RLConfig | None, lookahead: str, seed: int,
+                    say: Callable[[str], None], command: str | None, parallel: Parallel,
+                    ) -> tuple[nn.Module, dict, ReplayMemory]:
     t0 = time.perf_counter()
-    data = collect_il_data(il_episodes, scenario_options=options)
+    data = (collect_il_data(il_episodes, scenario_options=options) if rollouts is None
+            else rollouts.collect_il(range(il_episodes)))
     collect_seconds = time.perf_counter() - t0
     say(f"IL data: {len(data.states)} transitions from {il_episodes} ORCA episodes {data.outcomes} "
         f"({collect_seconds:.0f} s)")
     t1 = time.perf_counter()
-    losses = fit_value_net(net, data.states, data.values, epochs=il_epochs, lr=il_lr, seed=seed)
+    losses = fit_value_net(net, data.states, data.values, epochs=il_epochs, lr=il_lr, seed=seed,
+                           compile=parallel.compile)
     fit_seconds = time.perf_counter() - t1
     say(f"IL fit: {il_epochs} epochs, MSE {losses[0]:.4f} -> {losses[-1]:.4f} ({fit_seconds:.0f} s)")
     record: dict = {
         "kind": kind, "seed": seed, "scenario": "circle_crossing", "scenario_options": options,
         "world": "holonomic robot, invisible to the humans, ORCA humans (CrowdNav env.config)",
-        "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
+        "torch_threads": torch.get_num_threads(), "torch": torch.__version__, "parallel": parallel.record(),
         "imitation_learning": {
             "demonstrator": "orca (safety_space 0.15, robot invisible)", "split": "train",
             "cases": [0, il_episodes], "epochs": il_epochs, "lr": il_lr, "transitions": len(data.states),
@@ -370,7 +477,8 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     if len(data.states):
         memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
     if rl is not None and rl.episodes > 0:
-        record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, options, lookahead, say)
+        record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, kind, lookahead, say,
+                                                     parallel, rollouts)
     if command is not None:
         record["command"] = command
     if out is not None:
@@ -380,7 +488,7 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
 
 def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig, lookahead: str = "oracle",
                       seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
-                      ) -> tuple[nn.Module, dict]:
+                      parallel: Parallel = Parallel()) -> tuple[nn.Module, dict]:
     """More RL from saved weights, on the training cases after those the earlier phases used.
 
     The replay memory starts empty (the earlier run's is not saved); the first validation scores the starting
@@ -397,8 +505,12 @@ def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig,
     torch.manual_seed(seed)
     net = load_value_net(weights, kind)
 
-    phase = _rl_phase(net, rl, start, ReplayMemory(rl.capacity), seed, training_scenario_options(kind), lookahead,
-                      say)
+    rollouts = _open_rollouts(kind, lookahead, parallel)
+    try:
+        phase = _rl_phase(net, rl, start, ReplayMemory(rl.capacity), seed, kind, lookahead, say, parallel, rollouts)
+    finally:
+        if rollouts is not None:
+            rollouts.close()
     phase["from_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
     record.setdefault("continued", []).append(phase)
     if command is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 
 
@@ -32,7 +33,20 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="how RL's lookahead moves the humans: cv (constant velocity) or oracle (the simulator; "
                         "CrowdNav trained with it)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch threads of the learner (default: 1 with --sequential, else the cores)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="rollout worker processes (default: the cores; 0: this process)")
+    p.add_argument("--ray", default=None, metavar="local|ADDRESS",
+                   help="rollout workers as Ray actors: 'local' starts Ray here, else a cluster address")
+    p.add_argument("--episodes-per-round", type=int, default=10,
+                   help="episodes stepped together between learning steps (CrowdNav's sample_episodes: 1); must "
+                        "divide the target update interval (50) and --evaluation-interval")
+    p.add_argument("--compile", action=argparse.BooleanOptionalAction, default=True,
+                   help="the SGD step through torch.compile (default on)")
+    p.add_argument("--sequential", action="store_true",
+                   help="CrowdNav's loop exactly: one episode at a time in this process, eager SGD, one thread "
+                        "(overrides --workers, --ray, --episodes-per-round, --compile)")
     p.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
     p.set_defaults(func=cmd_train, command_parser=p)
     return baselines
@@ -46,6 +60,12 @@ def command_line(parser: argparse.ArgumentParser, args: argparse.Namespace) -> s
         value = getattr(args, action.dest, None)
         if isinstance(action, argparse._HelpAction) or value is None:  # noqa: SLF001
             continue
+        if isinstance(action, argparse.BooleanOptionalAction):
+            words.append(action.option_strings[0] if value else action.option_strings[-1])
+            continue
+        if action.nargs == 0:  # store_true: the flag when set
+            words += [action.option_strings[0]] if value else []
+            continue
         text = str(int(value)) if isinstance(value, float) and value.is_integer() else str(value)
         words += [text] if not action.option_strings else [action.option_strings[-1], text]
     return shlex.join(words)
@@ -56,23 +76,31 @@ def cmd_train(args: argparse.Namespace) -> int:
     import torch
 
     from solonav.baselines.crowdnav_rl import LOOKAHEADS
-    from solonav.baselines.crowdnav_train import RLConfig, continue_training, train_baseline
+    from solonav.baselines.crowdnav_train import Parallel, RLConfig, continue_training, train_baseline
     from solonav.baselines.value_nets import VALUE_NETWORKS
     from solonav.utils.validation import check_in
 
     VALUE_NETWORKS.info(args.kind)  # an unknown kind or lookahead is refused by name before any work
     check_in("--lookahead", args.lookahead, LOOKAHEADS)
-    torch.set_num_threads(args.threads)
+    if args.sequential:
+        parallel = Parallel()
+        threads = args.threads or 1
+    else:
+        workers = os.cpu_count() or 1 if args.workers is None else args.workers
+        parallel = Parallel(workers, args.ray, args.episodes_per_round, args.compile)
+        threads = args.threads or os.cpu_count() or 1
+    torch.set_num_threads(threads)
     rl = RLConfig(episodes=args.rl_episodes, epsilon_start=args.epsilon_start, epsilon_decay=args.epsilon_decay,
                   evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases)
     command = command_line(args.command_parser, args)
     log = lambda m: print(m, flush=True)  # noqa: E731
     if args.continue_from:
-        _, record = continue_training(args.continue_from, args.out, rl, args.lookahead, args.seed, log, command)
+        _, record = continue_training(args.continue_from, args.out, rl, args.lookahead, args.seed, log, command,
+                                      parallel)
         print(json.dumps({"command": record["command"], "kept": record["continued"][-1]["kept"]}, indent=2))
         return 0
     _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
-                                  args.lookahead, args.seed, log=log, command=command)
+                                  args.lookahead, args.seed, log=log, command=command, parallel=parallel)
     summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}
     summary["kept"] = record.get("reinforcement_learning", {}).get("kept")
     print(json.dumps(summary, indent=2, sort_keys=True))

@@ -339,7 +339,7 @@ def test_save_load_round_trip(tmp_path):
 
 def test_train_command_and_policy_from_weights(tmp_path, capsys):
     out = tmp_path / "sarl.pt"
-    assert train(["sarl", "--il-episodes", "2", "--il-epochs", "2", "--rl-episodes", "2",
+    assert train(["sarl", "--il-episodes", "2", "--il-epochs", "2", "--rl-episodes", "2", "--sequential",
                  "--evaluation-interval", "1", "--validation-cases", "2", "--out", str(out)]) == 0
     record = json.loads(out.with_suffix(".json").read_text())
     il, rl = record["imitation_learning"], record["reinforcement_learning"]
@@ -359,10 +359,10 @@ def test_train_command_and_policy_from_weights(tmp_path, capsys):
 def test_continue_training_extends_the_record(tmp_path, capsys):
     first = tmp_path / "cadrl.pt"
     assert train(["cadrl", "--il-episodes", "2", "--il-epochs", "1", "--rl-episodes", "2", "--evaluation-interval", "2",
-                 "--validation-cases", "1", "--out", str(first)]) == 0
+                 "--validation-cases", "1", "--sequential", "--out", str(first)]) == 0
     more = tmp_path / "more.pt"
     assert train(["cadrl", "--continue-from", str(first), "--rl-episodes", "2", "--epsilon-start", "0.1",
-                 "--epsilon-decay", "1", "--evaluation-interval", "1", "--validation-cases", "1",
+                 "--epsilon-decay", "1", "--evaluation-interval", "1", "--validation-cases", "1", "--sequential",
                  "--out", str(more)]) == 0
     record = json.loads(more.with_suffix(".json").read_text())
     phase = record["continued"][0]
