@@ -25,8 +25,9 @@ Per episode (from its :class:`~solonav.sim.world.Trajectory`):
   path length, so a planner's closed-loop SVCR and the demonstrations' SVCR are measured alike.
 
 People absent at a time (``Trajectory.human_active``, a replayed ETH/UCY crowd) are not there: they count in no
-one's density, their circle is never entered, and a sudden change needs the person present at the frame and the
-two before it (appearing is not a change of velocity).
+one's density, their circle is never entered while they are absent (one who appears with the robot inside their
+circle counts one entry, as being inside at the start does), and a sudden change needs the person present at the
+frame and the two before it (appearing is not a change of velocity).
 """
 
 from __future__ import annotations

@@ -8,8 +8,10 @@ the number of workers. The workers end with the process that started them, even 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
+import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -86,6 +88,23 @@ def single_thread_torch() -> None:
     torch.set_num_threads(1)
 
 
+@contextlib.contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """One torch thread while the block runs, the caller's setting restored after (nothing to do if the policy
+    never imported torch): the serial path runs like a worker. On a loaded 2-core machine torch's default threads
+    made a SARL step among 30 recorded people 20 times slower (199 ms against 10 ms)."""
+    torch = sys.modules.get("torch")
+    if torch is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def _init_worker(make_world: Callable[[], World], make_policy: Callable[[], RobotPolicy], known_map: bool) -> None:
     single_thread_torch()
     _worker["world"] = make_world()
@@ -123,8 +142,9 @@ def iter_episodes(make_policy: Callable[[], RobotPolicy], specs: Iterable[Episod
     make_world = _WorldFactory(config)
     if workers <= 1 or len(specs) < 2 * workers:
         world, policy = make_world(), make_policy()
-        for spec in specs:
-            yield run_episode(world, policy, spec, known_map=known_map)
+        with one_torch_thread():
+            for spec in specs:
+                yield run_episode(world, policy, spec, known_map=known_map)
         return
     chunk = max(1, len(specs) // (workers * 8))
     with worker_pool(workers, _init_worker, (make_world, make_policy, known_map)) as pool:  # end with us if killed

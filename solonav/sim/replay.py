@@ -29,13 +29,13 @@ interaction range), at rest, and the world leaves them out of the observation, t
 
 Cases (:func:`recorded_scene`, registered as the scenarios ``eth`` ... ``zara2``): each seed draws (1) a window of
 ``time_limit`` seconds among the busy ones (windows whose mean number of people present is at least the median over
-all windows of the recording with anyone in them); (2) a robot crossing the region walked in that window: a centre at
-a recorded position of someone present in the window, a random direction, a length in ``[min_distance,
-max_distance]``; the start, the goal and the straight segment between them lie on ground people walked in the whole
-recording (0.5 m cells with an annotated position, widened by one cell); nobody present within ``robot_radius +
-human_radius + start_clearance`` of the start during the first ``clear_time`` seconds; the goal that close to
-someone in at most ``goal_busy_max`` of the window's frames. No static obstacles: the recordings carry no map, and
-the robot's start, goal and straight route lie on walked ground.
+all windows of the recording with anyone in them, someone present at its start); (2) a robot crossing the region
+walked in that window: a centre at a recorded position of someone present in the window, a random direction, a
+length in ``[min_distance, max_distance]``; the start, the goal and the straight segment between them lie on ground
+people walked in the whole recording (0.5 m cells with an annotated position, widened by one cell); nobody present
+within ``robot_radius + human_radius + start_clearance`` of the start during the first ``clear_time`` seconds; the
+goal that close to someone in at most ``goal_busy_max`` of the window's frames. No static obstacles: the recordings
+carry no map, and the robot's start, goal and straight route lie on walked ground.
 """
 
 from __future__ import annotations
@@ -99,14 +99,14 @@ class Recording:
 
     def busy(self, frames: int) -> np.ndarray:
         """The first frames of the windows of ``frames`` frames whose mean number of people present is at least the
-        median over the windows with anyone in them."""
+        median over the windows with anyone in them, and with someone present at their first frame."""
         if frames not in self.busy_starts:
             count = self.present.sum(axis=1).astype(float)
             if len(count) < frames:
                 raise ConfigError(f"recording {self.name} has {len(count)} frames, fewer than a window of {frames}")
             mean = np.convolve(count, np.ones(frames) / frames, mode="valid")
             used = mean > 0
-            self.busy_starts[frames] = np.flatnonzero(used & (mean >= np.median(mean[used])))
+            self.busy_starts[frames] = np.flatnonzero(used & (mean >= np.median(mean[used])) & (count[:len(mean)] > 0))
         return self.busy_starts[frames]
 
 
@@ -262,12 +262,15 @@ class ReplaySocialForceHumans:
     """The ``replay_social_force`` crowd: people follow their recorded route by the social force, a moving goal
     ``lookahead`` seconds ahead on their own track; they avoid one another and a visible robot.
 
-    ``speed_margin``: everyone's top speed is this times the fastest recorded segment of the case (at least
-    ``min_speed``), so that people can catch up with their route after a detour. Other options are
+    ``lookahead`` 2 s: with 1 s the pull back to a route point sliding away drove a person head-on into a robot
+    standing 0.1-0.2 m off their line (gap -0.05 m); with 2 s they passed it 0.004-0.06 m clear, at most 0.5 m off
+    their route (PedSim's forces, tests/sim/test_replay.py's walk). ``speed_margin``: everyone's top speed is this
+    times the fastest recorded segment of the case (at least ``min_speed``), so that people can catch up with their
+    route after a detour. Other options are
     :class:`~solonav.sim.forces.SocialForceParams` fields (``goal_slowdown_radius`` is set to ``vmax * lookahead``).
     """
 
-    def __init__(self, params: SocialForceParams | None = None, *, lookahead: float = 1.0, speed_margin: float = 1.25,
+    def __init__(self, params: SocialForceParams | None = None, *, lookahead: float = 2.0, speed_margin: float = 1.25,
                  min_speed: float = 0.5, **options: Any) -> None:
         self.lookahead = check_positive("replay_social_force.lookahead", lookahead)
         self.speed_margin = check_positive("replay_social_force.speed_margin", speed_margin)
@@ -308,10 +311,12 @@ class ReplaySocialForceHumans:
         self.crowd.after_step(world)
 
     def _set_goals(self, world: CrowdState) -> None:
-        """Each present person's goal: their own track ``lookahead`` ahead (their last point near its end); the
-        absent ones' their parking place."""
-        ahead = np.minimum(world.time + self.lookahead, self.tracks.last_time)
-        goal, _, _ = self.tracks.at(ahead)
+        """Each present person's goal: their own track ``lookahead`` ahead (near its end, its last point carried on
+        at its last velocity: they walk on out of the scene rather than stop); the absent ones' their parking place."""
+        ahead = world.time + self.lookahead
+        end = self.tracks.last_time
+        goal, velocity, _ = self.tracks.at(np.minimum(ahead, end))
+        goal = goal + velocity * np.maximum(ahead - end, 0.0)[:, None]
         world.human_goal = np.where(world.human_active[:, None], goal, self.tracks.parks)
 
 
