@@ -36,7 +36,8 @@ from solonav.utils.validation import ConfigError, check_in
 from solonav.utils.weights import load_state_into, load_weights_file
 
 GAMMA = 0.9
-LOOKAHEADS = ("cv", "oracle")
+LOOKAHEADS = ("cv", "oracle", "env")
+QUERYING_LOOKAHEADS = ("oracle", "env")  # those that ask the simulator where the humans go
 
 
 # --- reward -----------------------------------------------------------------------------------------------------
@@ -62,6 +63,29 @@ def lookahead_reward(robot_pos: torch.Tensor, goal: torch.Tensor, robot_radius: 
     return torch.where((gaps < 0).any(dim=1), torch.full_like(dmin, CROWDNAV_REWARD.collision), reward)
 
 
+def step_lookahead_reward(self_states: torch.Tensor, humans: torch.Tensor, robot_velocities: torch.Tensor,
+                          dt: float) -> torch.Tensor:
+    """The reward the simulator's step would give each action, ``(B, A)``: CrowdNav's ``onestep_lookahead``.
+
+    As CrowdNav's ``CrowdSim.step``: the robot-human gap is checked along the step's relative motion (the humans at
+    their current velocities, ``humans[..., 2:4]``, the robot at the action's), collision -0.25, reaching the goal
+    (end position within a robot radius) 1, else the discomfort penalty on the smallest gap over the step.
+    ``self_states`` ``(B, 9)``, ``humans`` ``(B, N, 5)``, ``robot_velocities`` ``(B, A, 2)``.
+    """
+    rel = (humans[:, :, 0:2] - self_states[:, None, 0:2]).unsqueeze(1)  # (B, 1, N, 2)
+    motion = (humans[:, None, :, 2:4] - robot_velocities.unsqueeze(2)) * dt  # (B, A, N, 2)
+    along = -(rel * motion).sum(dim=3) / (motion * motion).sum(dim=3).clamp_min(1e-12)
+    closest = rel + along.clamp(0.0, 1.0).unsqueeze(3) * motion
+    gaps = torch.linalg.norm(closest, dim=3) - humans[:, None, :, 4] - self_states[:, None, None, 4]  # (B, A, N)
+    dmin = gaps.min(dim=2).values
+    end = self_states[:, None, 0:2] + robot_velocities * dt
+    reaching = torch.linalg.norm(end - self_states[:, None, 5:7], dim=2) < self_states[:, None, 4]
+    reward = torch.where(dmin < DISCOMFORT_DIST, (dmin - DISCOMFORT_DIST) * CROWDNAV_REWARD.discomfort_factor * dt,
+                         torch.zeros_like(dmin))
+    reward = torch.where(reaching, torch.full_like(dmin, CROWDNAV_REWARD.success), reward)
+    return torch.where((gaps < 0).any(dim=2), torch.full_like(dmin, CROWDNAV_REWARD.collision), reward)
+
+
 # --- the policy -------------------------------------------------------------------------------------------------
 class ValueNetworkPolicy:
     """A CrowdNav value-network policy: one-step lookahead over the 81 actions.
@@ -80,7 +104,7 @@ class ValueNetworkPolicy:
         self.net = net
         self.kind = kind or getattr(net, "kind", "value")
         self.lookahead = lookahead
-        self.name = self.kind if lookahead == "cv" else f"{self.kind}-oracle"
+        self.name = self.kind if lookahead == "cv" else f"{self.kind}-{lookahead}"
         self.gamma = gamma
         self.epsilon = epsilon
         self.rng = np.random.default_rng(seed)
@@ -96,8 +120,8 @@ class ValueNetworkPolicy:
         self.world = world
 
     def reset(self, info: EpisodeInfo) -> None:
-        if self.lookahead == "oracle" and self.world is None:
-            raise RuntimeError("the oracle lookahead needs the simulator: call bind_world(world) first")
+        if self.lookahead in QUERYING_LOOKAHEADS and self.world is None:
+            raise RuntimeError(f"the {self.lookahead} lookahead needs the simulator: call bind_world(world) first")
         self.info = info
         self.actions = action_space(info.robot.v_pref, info.robot.kinematics)
 
@@ -123,21 +147,25 @@ class ValueNetworkPolicy:
         """``reward + gamma^(dt * v_pref) * V(s')`` for all actions, ``(A,)``, in one forward pass."""
         assert self.info is not None and self.actions is not None
         self_state, humans = full_states(observation)
-        velocity = (self.world.peek_human_velocities() if self.lookahead == "oracle" and len(observation.humans)
-                    and self.world is not None else humans[:, 2:4])
+        velocity = (self.world.peek_human_velocities() if self.lookahead in QUERYING_LOOKAHEADS
+                    and len(observation.humans) and self.world is not None else humans[:, 2:4])
         return lookahead_values(self.net, self_state[None], humans[None], velocity[None], self.actions,
-                                self.info.time_step, observation.robot.kinematics, self.gamma)[0]
+                                self.info.time_step, observation.robot.kinematics, self.gamma,
+                                step_reward=self.lookahead == "env")[0]
 
 
 @torch.no_grad()
 def lookahead_values(net: nn.Module, self_states: np.ndarray, humans: np.ndarray, human_velocities: np.ndarray,
-                     actions: ActionSpace, dt: float, kinematics: str, gamma: float = GAMMA) -> torch.Tensor:
+                     actions: ActionSpace, dt: float, kinematics: str, gamma: float = GAMMA,
+                     step_reward: bool = False) -> torch.Tensor:
     """The one-step lookahead scores of every action in ``B`` situations at once, ``(B, A)``: one forward pass.
 
     ``self_states`` ``(B, 9)`` and ``humans`` ``(B, N, 5)`` are CrowdNav's full states (:func:`full_states`),
     ``human_velocities`` ``(B, N, 2)`` how the humans move over the step (their current velocities for the
     constant-velocity lookahead, the simulator's answer for the oracle). Batching many episodes' steps into one
     call is what the vectorised trainer (:mod:`solonav.baselines.vec_train`) does; the policy calls it with B = 1.
+    ``step_reward``: the reward of the simulator's step (:func:`step_lookahead_reward`, CrowdNav's
+    ``onestep_lookahead``) instead of CrowdNav's ``compute_reward`` at the end positions.
     """
     s = torch.as_tensor(self_states, dtype=torch.float64)
     h = torch.as_tensor(humans, dtype=torch.float64)
@@ -156,9 +184,12 @@ def lookahead_values(net: nn.Module, self_states: np.ndarray, humans: np.ndarray
     next_self = torch.cat([pos, vel, s[:, None, 4:8].expand(b, n_actions, 4), theta.unsqueeze(2)], dim=2)
     velocity = torch.as_tensor(human_velocities, dtype=torch.float64).reshape(b, n, 2)
     next_humans = torch.cat([h[..., 0:2] + velocity * dt, velocity, h[..., 4:5]], dim=2)  # (B, N, 5)
-    reward = lookahead_reward(pos.reshape(b * n_actions, 2), s[:, 5:7].repeat_interleave(n_actions, 0),
-                              s[:, 4].repeat_interleave(n_actions, 0), next_humans[..., 0:2],
-                              next_humans[..., 4], dt, batch=b).reshape(b, n_actions)
+    if step_reward:
+        reward = step_lookahead_reward(s, h, vel, dt)
+    else:
+        reward = lookahead_reward(pos.reshape(b * n_actions, 2), s[:, 5:7].repeat_interleave(n_actions, 0),
+                                  s[:, 4].repeat_interleave(n_actions, 0), next_humans[..., 0:2],
+                                  next_humans[..., 4], dt, batch=b).reshape(b, n_actions)
     states = rotate(next_self.reshape(b * n_actions, 9),
                     next_humans.unsqueeze(1).expand(b, n_actions, n, 5).reshape(b * n_actions, n, 5),
                     kinematics).float()

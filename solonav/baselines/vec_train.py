@@ -31,7 +31,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from solonav.baselines.crowdnav_rl import GAMMA, LOOKAHEADS, lookahead_values
+from solonav.baselines.crowdnav_rl import GAMMA, LOOKAHEADS, QUERYING_LOOKAHEADS, lookahead_values
 from solonav.baselines.crowdnav_train import (
     ModelSelection,
     ReplayMemory,
@@ -141,10 +141,11 @@ def run_episodes_together(worlds: Sequence[World], net: nn.Module, tasks: Sequen
             if greedy:
                 velocities = np.stack([
                     worlds[members[row]].peek_human_velocities()
-                    if setting.lookahead == "oracle" and len(observations[members[row]].humans)
+                    if setting.lookahead in QUERYING_LOOKAHEADS and len(observations[members[row]].humans)
                     else humans[row, :, 2:4] for row in greedy])
                 values = lookahead_values(net, self_states[greedy], humans[greedy], velocities, actions, dt,
-                                          robot.kinematics, setting.gamma)
+                                          robot.kinematics, setting.gamma,
+                                          step_reward=setting.lookahead == "env")
                 for row, best in zip(greedy, torch.argmax(values, dim=1).tolist(), strict=True):
                     choices[members[row]] = int(best)
         still = []

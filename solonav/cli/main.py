@@ -68,8 +68,9 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--safety-space", type=float, default=None, help="ORCA robot safety space (m)")
     p.add_argument("--model", default=None,
                    help="reward model (solo policies) or value network (sarl, lstm-rl, cadrl; default: shipped)")
-    p.add_argument("--lookahead", choices=("cv", "oracle"), default=None,
-                   help="value networks: humans at constant velocity (default) or CrowdNav's simulator oracle")
+    p.add_argument("--lookahead", choices=("cv", "oracle", "env"), default=None,
+                   help="value networks: humans at constant velocity (default), CrowdNav's simulator oracle, or env "
+                        "(the oracle and the simulator's own step reward: CrowdNav's query_env exactly)")
     p.add_argument("--no-safety", action="store_true",
                    help="solo policies: switch the safety check off (what the learned reward does on its own)")
 

@@ -401,6 +401,54 @@ def test_bad_kind_or_lookahead_is_refused_by_name(capsys):
     assert train(["gpt", "--il-episodes", "1"]) == 2
     assert "unknown value network 'gpt'; known: cadrl, lstm_rl, sarl" in capsys.readouterr().err
     assert train(["sarl", "--lookahead", "psychic"]) == 2
-    assert "--lookahead must be one of ['cv', 'oracle'], got 'psychic'" in capsys.readouterr().err
+    assert "--lookahead must be one of ['cv', 'oracle', 'env'], got 'psychic'" in capsys.readouterr().err
     assert VALUE_NETWORKS.names() == ["cadrl", "lstm_rl", "sarl"]
     assert not VALUE_NETWORKS.info("cadrl")["multiagent_training"] and VALUE_NETWORKS.info("sarl")["description"]
+
+
+def test_step_lookahead_reward_is_the_simulators(kinematics="holonomic"):
+    """The env lookahead's reward of every action is what World.step gives that action (CrowdNav's
+    onestep_lookahead), in situations with near misses and contacts."""
+    from solonav.baselines.crowdnav_rl import step_lookahead_reward
+    from solonav.baselines.joint_state import full_states
+
+    config = il_world_config()
+    config = type(config)(robot=RobotConfig(visible=False, kinematics=kinematics))
+    world = World(config)
+    policy = ValueNetworkPolicy(make_value_net("sarl").eval(), lookahead="env")
+    policy.bind_world(world)
+    checked = {CROWDNAV_REWARD.collision: 0, "discomfort": 0}
+    for case in range(3):
+        scene = make_scene("circle_crossing", "test", case, human_num=10)
+        observation = world.reset(scene)
+        policy.reset(world.episode_info())
+        actions = policy.actions
+        history = []
+        for step in range(32):
+            if step % 8 == 7:  # every action's reward from a replayed copy of the world, stepped once more
+                self_state, humans = full_states(observation)
+                s, h = torch.as_tensor(self_state)[None], torch.as_tensor(humans)[None]
+                heading = torch.as_tensor(actions.rotations) + (s[0, 8] if kinematics == "unicycle" else 0.0)
+                speeds = torch.as_tensor(actions.speeds)
+                vel = torch.stack([speeds * torch.cos(heading), speeds * torch.sin(heading)], dim=1)[None]
+                rewards = step_lookahead_reward(s, h, vel, world.time_step)[0]
+                for a in range(0, len(actions), 2):
+                    trial = World(config)
+                    trial.reset(scene)
+                    for command in history:
+                        trial.step(command)
+                    result = trial.step(actions.command(a, world.time_step))
+                    truth = step_reward(result.event, result.min_gap, world.time_step)
+                    assert float(rewards[a]) == pytest.approx(truth, abs=1e-9), (case, step, a, result.event)
+                    if truth == CROWDNAV_REWARD.collision:
+                        checked[truth] += 1
+                    elif truth < 0:
+                        checked["discomfort"] += 1
+            command = policy.act(observation)
+            history.append(command)
+            result = world.step(command)
+            if result.done:
+                break
+            observation = result.observation
+    assert checked[CROWDNAV_REWARD.collision] > 0 and checked["discomfort"] > 0
+    assert policy.name == "sarl-env"
