@@ -244,10 +244,12 @@ def td_targets(target: nn.Module, episodes: Sequence[torch.Tensor], rewards: Seq
 class ModelSelection:
     """Keeps the weights of ``net`` with the best validation result (success, then time) as they are added."""
 
-    def __init__(self, net: nn.Module, t0: float, progress: Callable[[int, dict], None] | None = None) -> None:
+    def __init__(self, net: nn.Module, t0: float, progress: Callable[[int, dict], None] | None = None,
+                 checkpoint: Callable[[ModelSelection], None] | None = None) -> None:
         self.net = net
         self.t0 = t0
         self.progress = progress
+        self.checkpoint = checkpoint
         self.evaluations: list[dict] = []
         self.best: tuple | None = None
         self.kept: dict | None = None
@@ -264,6 +266,8 @@ class ModelSelection:
             result["best"] = True
         if self.progress is not None:
             self.progress(episode, result)
+        if self.checkpoint is not None:
+            self.checkpoint(self)
         return result
 
 
@@ -308,7 +312,8 @@ def validate(policy: ValueNetworkPolicy, n_cases: int = 100, scenario: str = "ci
 def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle_crossing",
              config: WorldConfig | None = None, start: int = 0, gamma: float = GAMMA,
              memory: ReplayMemory | None = None, seed: int = 0, scenario_options: dict | None = None,
-             lookahead: str = "oracle", progress: Callable[[int, dict], None] | None = None) -> dict:
+             lookahead: str = "oracle", progress: Callable[[int, dict], None] | None = None,
+             checkpoint: Callable[[ModelSelection], None] | None = None) -> dict:
     """CrowdNav's RL phase on our simulator: epsilon-greedy episodes into replay, target-network TD updates.
 
     ``memory`` may hold the IL pairs, as CrowdNav keeps them. Each episode runs train case ``start + episode``
@@ -330,7 +335,7 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
     outcomes: dict[str, int] = {}
     losses: list[float] = []
     t0 = time.perf_counter()
-    selection = ModelSelection(net, t0, progress)
+    selection = ModelSelection(net, t0, progress, checkpoint)
 
     def evaluate(episode: int) -> None:
         selection.add(episode, validate(policy, rl.validation_cases, scenario, config, scenario_options))
@@ -381,9 +386,11 @@ class Parallel:
 
 
 def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, seed: int, kind: str,
-              lookahead: str, say: Callable[[str], None], parallel: Parallel, rollouts=None) -> dict:
+              lookahead: str, say: Callable[[str], None], parallel: Parallel, rollouts=None,
+              checkpoint: Callable[[ModelSelection], None] | None = None) -> dict:
     """One RL phase of :func:`train_baseline` or :func:`continue_training`: run it, keep the best weights in
-    ``net``, and return the phase's record (losses averaged per 100 episodes)."""
+    ``net``, and return the phase's record (losses averaged per 100 episodes). ``checkpoint`` is called after
+    every validation."""
     def progress(episode: int, result: dict) -> None:
         say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
             f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
@@ -391,13 +398,13 @@ def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, se
     scenario_options = training_scenario_options(kind)
     if rollouts is None:
         run = train_rl(net, rl, start=start, memory=memory, seed=seed, scenario_options=scenario_options,
-                       lookahead=lookahead, progress=progress)
+                       lookahead=lookahead, progress=progress, checkpoint=checkpoint)
     else:
         from solonav.baselines.vec_train import train_rl_together
 
         run = train_rl_together(net, rollouts, rl, start=start, memory=memory, seed=seed,
                                 episodes_per_round=parallel.episodes_per_round, compile=parallel.compile,
-                                progress=progress)
+                                progress=progress, checkpoint=checkpoint)
     net.load_state_dict(run.pop("best_state"))
     losses = run.pop("losses")
     return {**run, "config": rl.__dict__, "lookahead": lookahead, "cases": [start, start + rl.episodes],
@@ -476,11 +483,20 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts, out: str
     memory = ReplayMemory(capacity)
     if len(data.states):
         memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
-    if rl is not None and rl.episodes > 0:
-        record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, kind, lookahead, say,
-                                                     parallel, rollouts)
     if command is not None:
         record["command"] = command
+
+    def checkpoint(selection: ModelSelection) -> None:
+        """The best weights so far, saved at ``out`` with a partial record: a run cut short leaves them."""
+        best = copy.deepcopy(net)
+        best.load_state_dict(selection.best_state)
+        save_value_net(best, out, {**record, "reinforcement_learning": {
+            "partial": True, "config": rl.__dict__, "cases": [il_episodes, il_episodes + rl.episodes],
+            "evaluations": selection.evaluations, "kept": selection.kept}})
+
+    if rl is not None and rl.episodes > 0:
+        record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, kind, lookahead, say,
+                                                     parallel, rollouts, checkpoint if out is not None else None)
     if out is not None:
         save_value_net(net, out, record)
     return net.eval(), record, memory

@@ -335,14 +335,16 @@ def validate_together(rollouts: Rollouts, net: nn.Module, n_cases: int = 100) ->
 def train_rl_together(net: nn.Module, rollouts: Rollouts, rl: RLConfig | None = None, start: int = 0,
                       memory: ReplayMemory | None = None, seed: int = 0, gamma: float = GAMMA,
                       episodes_per_round: int = 10, compile: bool = False, dt_v_pref: float = 0.25,
-                      progress: Callable[[int, dict], None] | None = None) -> dict:
+                      progress: Callable[[int, dict], None] | None = None,
+                      checkpoint: Callable[[ModelSelection], None] | None = None) -> dict:
     """CrowdNav's RL phase in rounds of ``episodes_per_round`` episodes run by ``rollouts``.
 
     Episode ``e`` runs train case ``start + e`` with CrowdNav's epsilon schedule; a round's successful and
     colliding episodes go to the replay memory with TD targets ``r + gamma^(dt v_pref) V_target(s')`` (the last
     step: ``r``), then ``train_batches`` SGD steps per episode of the round. Validation (before the first round,
     every ``evaluation_interval`` episodes and at the end) keeps the best weights, as
-    :func:`~solonav.baselines.crowdnav_train.train_rl` does; the record has the same fields plus ``timing``.
+    :func:`~solonav.baselines.crowdnav_train.train_rl` does (``checkpoint`` is called after each); the record
+    has the same fields plus ``timing``.
     ``dt_v_pref``: the world's time step times the robot's preferred speed (the discount's exponent).
     """
     rl = rl or RLConfig()
@@ -361,7 +363,7 @@ def train_rl_together(net: nn.Module, rollouts: Rollouts, rl: RLConfig | None = 
     losses: list[float] = []
     timing = {"rollout_seconds": 0.0, "learn_seconds": 0.0, "validation_seconds": 0.0}
     t0 = time.perf_counter()
-    selection = ModelSelection(net, t0, progress)
+    selection = ModelSelection(net, t0, progress, checkpoint)
 
     def evaluate(episode: int) -> None:
         t = time.perf_counter()

@@ -180,3 +180,27 @@ def test_ray_actors_train_like_processes(tmp_path, capsys):
     for key, value in by_processes["weights"].items():
         torch.testing.assert_close(by_ray["weights"][key], value, rtol=0, atol=0)
     capsys.readouterr()
+
+
+def test_every_validation_leaves_the_best_weights_so_far(tmp_path):
+    """A run cut short leaves usable weights: after each validation the best so far are saved with a partial
+    record; the finished run's record is whole."""
+    from solonav.baselines.crowdnav_rl import load_value_net
+    from solonav.baselines.crowdnav_train import Parallel, train_baseline
+
+    out = tmp_path / "cadrl.pt"
+    seen = []
+
+    def log(message: str) -> None:
+        if message.startswith("RL episode 2/"):  # the checkpoint of the validation before this one is on disk
+            seen.append(json.loads(out.with_suffix(".json").read_text()))
+            load_value_net(out)
+
+    rl = RLConfig(episodes=4, train_batches=2, evaluation_interval=2, validation_cases=2)
+    train_baseline("cadrl", out, il_episodes=3, il_epochs=1, rl=rl, log=log, command="x",
+                   parallel=Parallel(workers=0, episodes_per_round=2))
+    assert len(seen) == 1 and seen[0]["reinforcement_learning"]["partial"] is True
+    assert [e["episode"] for e in seen[0]["reinforcement_learning"]["evaluations"]] == [0]
+    final = json.loads(out.with_suffix(".json").read_text())
+    assert "partial" not in final["reinforcement_learning"] and final["command"] == "x"
+    assert [e["episode"] for e in final["reinforcement_learning"]["evaluations"]] == [0, 2, 4]
