@@ -18,22 +18,19 @@ The rewards are CrowdNav's (:mod:`solonav.sim.crowdnav_reward`).
 from __future__ import annotations
 
 import copy
-import hashlib
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
-from solonav.baselines.crowdnav_rl import GAMMA, ValueNetworkPolicy, load_value_net, save_value_net
+from solonav.baselines.crowdnav_rl import GAMMA, ValueNetworkPolicy
 from solonav.baselines.joint_state import joint_state
 from solonav.baselines.orca import ORCARobot
-from solonav.baselines.value_nets import JOINT_STATE_DIM, VALUE_NETWORKS, make_value_net
+from solonav.baselines.value_nets import JOINT_STATE_DIM, VALUE_NETWORKS
 from solonav.sim.crowdnav_reward import CROWDNAV_REWARD
 from solonav.sim.robot import RobotConfig
 from solonav.sim.scenarios import make_scene
@@ -363,174 +360,7 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
             "kept": selection.kept, "best_state": selection.best_state}
 
 
-@dataclass(frozen=True)
-class Parallel:
-    """How the trainer runs: ``workers`` rollout processes (0: this process), or Ray actors at ``ray`` (``"local"``
-    or a cluster address); ``episodes_per_round`` episodes stepped together between learning steps (CrowdNav's
-    ``sample_episodes``); ``compile``: the SGD step through ``torch.compile``. ``Parallel()`` (the default) is
-    CrowdNav's loop exactly, one episode at a time in this process (:func:`train_rl`); anything else runs
-    :func:`solonav.baselines.vec_train.train_rl_together`."""
-
-    workers: int = 0
-    ray: str | None = None
-    episodes_per_round: int = 1
-    compile: bool = False
-
-    @property
-    def sequential(self) -> bool:
-        return self.workers <= 1 and self.ray is None and self.episodes_per_round == 1 and not self.compile
-
-    def record(self) -> dict:
-        return {"workers": self.workers, "ray": self.ray, "episodes_per_round": self.episodes_per_round,
-                "compile": self.compile}
-
-
-def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, seed: int, kind: str,
-              lookahead: str, say: Callable[[str], None], parallel: Parallel, rollouts=None,
-              checkpoint: Callable[[ModelSelection], None] | None = None) -> dict:
-    """One RL phase of :func:`train_baseline` or :func:`continue_training`: run it, keep the best weights in
-    ``net``, and return the phase's record (losses averaged per 100 episodes). ``checkpoint`` is called after
-    every validation."""
-    def progress(episode: int, result: dict) -> None:
-        say(f"RL episode {episode}/{rl.episodes}: val success {result['success']:.2f} collision "
-            f"{result['collision']:.2f} time {result['time']} ({result['seconds']:.0f} s)")
-
-    scenario_options = training_scenario_options(kind)
-    if rollouts is None:
-        run = train_rl(net, rl, start=start, memory=memory, seed=seed, scenario_options=scenario_options,
-                       lookahead=lookahead, progress=progress, checkpoint=checkpoint)
-    else:
-        from solonav.baselines.vec_train import train_rl_together
-
-        run = train_rl_together(net, rollouts, rl, start=start, memory=memory, seed=seed,
-                                episodes_per_round=parallel.episodes_per_round, compile=parallel.compile,
-                                progress=progress, checkpoint=checkpoint)
-    net.load_state_dict(run.pop("best_state"))
-    losses = run.pop("losses")
-    return {**run, "config": rl.__dict__, "lookahead": lookahead, "cases": [start, start + rl.episodes],
-            "losses_every_100": [round(float(np.mean(losses[i:i + 100])), 6) for i in range(0, len(losses), 100)]}
-
-
-def _open_rollouts(kind: str, lookahead: str, parallel: Parallel):
-    """The rollout workers of a non-sequential ``parallel`` (None for CrowdNav's sequential loop)."""
-    if parallel.sequential:
-        return None
-    from solonav.baselines.vec_train import RolloutSetting, make_rollouts
-
-    setting = RolloutSetting(kind, scenario_options=tuple(training_scenario_options(kind).items()),
-                             lookahead=lookahead)
-    return make_rollouts(setting, parallel.workers, parallel.ray)
-
-
 def training_scenario_options(kind: str) -> dict:
     """Scenario options for training ``kind``: one human where the network's registration says it is not trained
     on the crowd (CADRL: CrowdNav's ``multiagent_training = False``)."""
     return {} if VALUE_NETWORKS.info(kind)["multiagent_training"] else {"human_num": 1}
-
-
-def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 3000, il_epochs: int = 50,
-                   il_lr: float = 0.01, rl: RLConfig | None = RLConfig(), lookahead: str = "oracle",
-                   seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
-                   parallel: Parallel = Parallel()) -> tuple[nn.Module, dict, ReplayMemory]:
-    """CrowdNav's whole training of a ``kind`` network: IL from ORCA episodes, then RL (``rl=None``: IL only).
-
-    IL runs train cases ``0 .. il_episodes - 1``, RL the cases after them, so no case is seen twice. CADRL's cases
-    have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five; the robot is
-    holonomic and invisible (CrowdNav's ``env.config``). The saved weights are RL's best on validation (success
-    rate, then time, every ``rl.evaluation_interval`` episodes), the record says which. ``command``, the command
-    line that ran this (``solonav baselines train ...``), is kept in the record. ``parallel`` says how the work
-    is spread (:class:`Parallel`; the default is CrowdNav's loop, one episode at a time).
-    """
-    say = log or (lambda message: None)
-    torch.manual_seed(seed)
-    net = make_value_net(kind)
-    options = training_scenario_options(kind)
-    rollouts = _open_rollouts(kind, lookahead, parallel)
-    try:
-        return _train_baseline(kind, net, options, rollouts, out, il_episodes, il_epochs, il_lr, rl, lookahead, seed,
-                               say, command, parallel)
-    finally:
-        if rollouts is not None:
-            rollouts.close()
-
-
-def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts, out: str | Path | None, il_episodes: int,
-                    il_epochs: int, il_lr: float, rl: RLConfig | None, lookahead: str, seed: int,
-                    say: Callable[[str], None], command: str | None, parallel: Parallel,
-                    ) -> tuple[nn.Module, dict, ReplayMemory]:
-    t0 = time.perf_counter()
-    data = (collect_il_data(il_episodes, scenario_options=options) if rollouts is None
-            else rollouts.collect_il(range(il_episodes)))
-    collect_seconds = time.perf_counter() - t0
-    say(f"IL data: {len(data.states)} transitions from {il_episodes} ORCA episodes {data.outcomes} "
-        f"({collect_seconds:.0f} s)")
-    t1 = time.perf_counter()
-    losses = fit_value_net(net, data.states, data.values, epochs=il_epochs, lr=il_lr, seed=seed,
-                           compile=parallel.compile)
-    fit_seconds = time.perf_counter() - t1
-    say(f"IL fit: {il_epochs} epochs, MSE {losses[0]:.4f} -> {losses[-1]:.4f} ({fit_seconds:.0f} s)")
-    record: dict = {
-        "kind": kind, "seed": seed, "scenario": "circle_crossing", "scenario_options": options,
-        "world": "holonomic robot, invisible to the humans, ORCA humans (CrowdNav env.config)",
-        "torch_threads": torch.get_num_threads(), "torch": torch.__version__, "parallel": parallel.record(),
-        "imitation_learning": {
-            "demonstrator": "orca (safety_space 0.15, robot invisible)", "split": "train",
-            "cases": [0, il_episodes], "epochs": il_epochs, "lr": il_lr, "transitions": len(data.states),
-            "outcomes": data.outcomes, "collect_seconds": round(collect_seconds, 2),
-            "fit_seconds": round(fit_seconds, 2), "losses": [round(loss, 6) for loss in losses]},
-    }
-    capacity = rl.capacity if rl is not None else RLConfig().capacity
-    memory = ReplayMemory(capacity)
-    if len(data.states):
-        memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
-    if command is not None:
-        record["command"] = command
-
-    def checkpoint(selection: ModelSelection) -> None:
-        """The best weights so far, saved at ``out`` with a partial record: a run cut short leaves them."""
-        best = copy.deepcopy(net)
-        best.load_state_dict(selection.best_state)
-        save_value_net(best, out, {**record, "reinforcement_learning": {
-            "partial": True, "config": rl.__dict__, "cases": [il_episodes, il_episodes + rl.episodes],
-            "evaluations": selection.evaluations, "kept": selection.kept}})
-
-    if rl is not None and rl.episodes > 0:
-        record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, kind, lookahead, say,
-                                                     parallel, rollouts, checkpoint if out is not None else None)
-    if out is not None:
-        save_value_net(net, out, record)
-    return net.eval(), record, memory
-
-
-def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig, lookahead: str = "oracle",
-                      seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
-                      parallel: Parallel = Parallel()) -> tuple[nn.Module, dict]:
-    """More RL from saved weights, on the training cases after those the earlier phases used.
-
-    The replay memory starts empty (the earlier run's is not saved); the first validation scores the starting
-    weights, so the kept weights are never worse on validation than those given. The record is the earlier one
-    with this phase appended under ``continued``, and ``command`` (this run's command line) appended to its
-    ``command`` after `` && ``.
-    """
-    say = log or (lambda message: None)
-    weights = Path(weights)
-    record = json.loads(weights.with_suffix(".json").read_text())
-    kind = record["kind"]
-    phases = [record["reinforcement_learning"], *record.get("continued", [])]
-    start = int(phases[-1]["cases"][1])
-    torch.manual_seed(seed)
-    net = load_value_net(weights, kind)
-
-    rollouts = _open_rollouts(kind, lookahead, parallel)
-    try:
-        phase = _rl_phase(net, rl, start, ReplayMemory(rl.capacity), seed, kind, lookahead, say, parallel, rollouts)
-    finally:
-        if rollouts is not None:
-            rollouts.close()
-    phase["from_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
-    record.setdefault("continued", []).append(phase)
-    if command is not None:
-        record["command"] = f"{record['command']} && {command}" if record.get("command") else command
-    if out is not None:
-        save_value_net(net, out, {k: v for k, v in record.items() if k != "kind"})
-    return net.eval(), record

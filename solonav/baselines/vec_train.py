@@ -332,6 +332,24 @@ def validate_together(rollouts: Rollouts, net: nn.Module, n_cases: int = 100) ->
             "cases": n_cases}
 
 
+def _remember(memory: ReplayMemory, target: nn.Module, results: Sequence[EpisodeRollout], discount: float) -> None:
+    """Push the successful and colliding episodes of ``results`` with their TD targets (CrowdNav's rule)."""
+    stored = [r for r in results if r.event in (Event.SUCCESS.value, Event.COLLISION.value)]
+    if stored:
+        targets = td_targets(target, [r.states for r in stored], [r.rewards for r in stored], discount)
+        for result, values in zip(stored, targets, strict=True):
+            memory.push(result.states[:-1], values)
+
+
+def _check_round(rl: RLConfig, episodes_per_round: int) -> None:
+    if episodes_per_round < 1 or rl.target_update_interval % episodes_per_round:
+        raise ConfigError(f"episodes_per_round must be >= 1 and divide target_update_interval "
+                          f"({rl.target_update_interval}), got {episodes_per_round}")
+    if rl.validation_cases and rl.evaluation_interval % episodes_per_round:
+        raise ConfigError(f"episodes_per_round must divide evaluation_interval ({rl.evaluation_interval}), got "
+                          f"{episodes_per_round}")
+
+
 def train_rl_together(net: nn.Module, rollouts: Rollouts, rl: RLConfig | None = None, start: int = 0,
                       memory: ReplayMemory | None = None, seed: int = 0, gamma: float = GAMMA,
                       episodes_per_round: int = 10, compile: bool = False, dt_v_pref: float = 0.25,
@@ -348,12 +366,7 @@ def train_rl_together(net: nn.Module, rollouts: Rollouts, rl: RLConfig | None = 
     ``dt_v_pref``: the world's time step times the robot's preferred speed (the discount's exponent).
     """
     rl = rl or RLConfig()
-    if episodes_per_round < 1 or rl.target_update_interval % episodes_per_round:
-        raise ConfigError(f"episodes_per_round must be >= 1 and divide target_update_interval "
-                          f"({rl.target_update_interval}), got {episodes_per_round}")
-    if rl.validation_cases and rl.evaluation_interval % episodes_per_round:
-        raise ConfigError(f"episodes_per_round must divide evaluation_interval ({rl.evaluation_interval}), got "
-                          f"{episodes_per_round}")
+    _check_round(rl, episodes_per_round)
     target = copy.deepcopy(net).eval()
     step = SGDStep(net, rl.lr, compile=compile)
     memory = memory if memory is not None else ReplayMemory(rl.capacity)
@@ -378,13 +391,9 @@ def train_rl_together(net: nn.Module, rollouts: Rollouts, rl: RLConfig | None = 
         results = rollouts.run(net, [EpisodeTask("train", start + e, epsilon_at(rl, e), seed) for e in episodes])
         timing["rollout_seconds"] += time.perf_counter() - t
         t = time.perf_counter()
-        stored = [r for r in results if r.event in (Event.SUCCESS.value, Event.COLLISION.value)]
         for result in results:
             outcomes[result.event] = outcomes.get(result.event, 0) + 1
-        if stored:
-            targets = td_targets(target, [r.states for r in stored], [r.rewards for r in stored], discount)
-            for result, values in zip(stored, targets, strict=True):
-                memory.push(result.states[:-1], values)
+        _remember(memory, target, results, discount)
         if len(memory) >= rl.batch_size:
             for _ in episodes:
                 losses.append(float(np.mean([step(*memory.sample(rl.batch_size, generator))

@@ -76,7 +76,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     import torch
 
     from solonav.baselines.crowdnav_rl import LOOKAHEADS
-    from solonav.baselines.crowdnav_train import Parallel, RLConfig, continue_training, train_baseline
+    from solonav.baselines.crowdnav_train import RLConfig
+    from solonav.baselines.training import Parallel, continue_training, train_baseline
     from solonav.baselines.value_nets import VALUE_NETWORKS
     from solonav.utils.validation import check_in
 

@@ -186,7 +186,7 @@ def test_every_validation_leaves_the_best_weights_so_far(tmp_path):
     """A run cut short leaves usable weights: after each validation the best so far are saved with a partial
     record; the finished run's record is whole."""
     from solonav.baselines.crowdnav_rl import load_value_net
-    from solonav.baselines.crowdnav_train import Parallel, train_baseline
+    from solonav.baselines.training import Parallel, train_baseline
 
     out = tmp_path / "cadrl.pt"
     seen = []
