@@ -172,8 +172,7 @@ def test_compiled_sgd_matches_eager():
         torch.testing.assert_close(compiled_net.state_dict()[key], value, rtol=1e-4, atol=1e-5)
 
 
-def test_ray_actors_train_like_processes(tmp_path, capsys):
-    pytest.importorskip("ray")
+def test_ray_actors_train_like_processes(tmp_path, capsys, ray_local):
     by_ray = _train(tmp_path, "ray", "--ray", "local", "--workers", "2")
     by_processes = _train(tmp_path, "processes", "--workers", "2")
     assert by_ray["parallel"]["ray"] == "local"
