@@ -33,7 +33,7 @@ def validation_curve(record: Mapping) -> list[dict]:
                 continue  # a continued phase re-validates its starting weights: already plotted
             points.append({**evaluation, "episode": offset + evaluation["episode"],
                            "kept": evaluation == phase.get("kept")})
-        offset += int(phase["episodes"])
+        offset += int(phase.get("episodes") or phase["cases"][1] - phase["cases"][0])  # a partial record: its cases
     return points
 
 

@@ -19,11 +19,15 @@ KINDS = {"cadrl": "cadrl", "lstm_rl": "lstm-rl", "sarl": "sarl"}
 def test_shipped_weights_have_their_record(kind):
     path = shipped_weights(kind)
     record = json.loads(path.with_suffix(".json").read_text())
-    assert record["kind"] == kind and record["command"].startswith(f"python -m solonav.baselines.crowdnav_rl {kind}")
+    assert record["kind"] == kind
+    assert record["command"].startswith((f"python -m solonav.baselines.crowdnav_rl {kind}",  # the trainer's old home
+                                         f"solonav baselines train {kind}"))
     il, phases = record["imitation_learning"], [record["reinforcement_learning"], *record.get("continued", [])]
     assert il["cases"][1] == phases[0]["cases"][0]  # RL runs on cases IL never saw, each phase after the last
     assert all(a["cases"][1] == b["cases"][0] for a, b in zip(phases, phases[1:], strict=False))
     last = phases[-1]
+    if last.get("partial"):  # stopped after a validation: the record is the checkpoint written then
+        assert last["evaluations"][-1]["episode"] < last["cases"][1] - last["cases"][0]
     assert last["kept"] in last["evaluations"]
     assert last["kept"]["success"] == max(e["success"] for e in last["evaluations"])
     state = torch.load(path, weights_only=True)  # plain tensors: loading runs no code
