@@ -86,6 +86,16 @@ def step_lookahead_reward(self_states: torch.Tensor, humans: torch.Tensor, robot
     return torch.where((gaps < 0).any(dim=2), torch.full_like(dmin, CROWDNAV_REWARD.collision), reward)
 
 
+def stop_or_explore(robot, epsilon: float, rng: np.random.Generator, n_actions: int) -> int | None:
+    """The action CrowdNav takes without the lookahead: 0 (stop) within a robot radius of the goal, a uniformly
+    random one with probability ``epsilon`` (one draw of ``rng``, only when ``epsilon`` > 0), else None (greedy)."""
+    if float(np.linalg.norm(robot.position - robot.goal)) < robot.radius:
+        return 0
+    if epsilon > 0 and rng.random() < epsilon:
+        return int(rng.integers(n_actions))
+    return None
+
+
 # --- the policy -------------------------------------------------------------------------------------------------
 class ValueNetworkPolicy:
     """A CrowdNav value-network policy: one-step lookahead over the 81 actions.
@@ -129,14 +139,11 @@ class ValueNetworkPolicy:
         if self.info is None or self.actions is None:
             raise RuntimeError(f"{type(self).__name__}.act called before reset")
         dt = self.info.time_step
-        robot = observation.robot
         self.last_state = joint_state(observation)
-        if float(np.linalg.norm(robot.position - robot.goal)) < robot.radius:  # CrowdNav: stop at the goal
-            self.last_action = 0
-            return self.actions.command(0, dt)
-        if self.epsilon > 0 and self.rng.random() < self.epsilon:
-            self.last_action = int(self.rng.integers(len(self.actions)))
-            return self.actions.command(self.last_action, dt)
+        chosen = stop_or_explore(observation.robot, self.epsilon, self.rng, len(self.actions))
+        if chosen is not None:
+            self.last_action = chosen
+            return self.actions.command(chosen, dt)
         values = self.action_values(observation)
         self.last_values = values
         self.last_action = int(torch.argmax(values))

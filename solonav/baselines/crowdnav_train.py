@@ -292,16 +292,25 @@ def validate(policy: ValueNetworkPolicy, n_cases: int = 100, scenario: str = "ci
     """Greedy episodes on the first ``n_cases`` validation cases: success/collision/timeout rates, mean time."""
     world = World(config or il_world_config())
     epsilon, policy.epsilon = policy.epsilon, 0.0
-    counts = {"success": 0, "collision": 0, "timeout": 0}
-    times = []
+    ends = []
     for index in range(n_cases):
         _, _, event, seconds = run_value_episode(world, policy, make_scene(scenario, "val", index,
                                                                            **(scenario_options or {})))
-        key = event.value if event.value in counts else "timeout"
-        counts[key] += 1
-        if event is Event.SUCCESS:
-            times.append(seconds)
+        ends.append((event.value, seconds))
     policy.epsilon = epsilon
+    return validation_summary(ends)
+
+
+def validation_summary(ends: Sequence[tuple[str, float]]) -> dict:
+    """Success/collision/timeout rates of episodes ending ``(event name, seconds)`` (any other end counts as a
+    timeout) and the mean time of the successes (None without any)."""
+    counts = {"success": 0, "collision": 0, "timeout": 0}
+    times = []
+    for event, seconds in ends:
+        counts[event if event in counts else "timeout"] += 1
+        if event == Event.SUCCESS.value:
+            times.append(seconds)
+    n_cases = len(ends)
     return {**{k: v / n_cases for k, v in counts.items()}, "time": float(np.mean(times)) if times else None,
             "cases": n_cases}
 

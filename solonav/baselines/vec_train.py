@@ -31,7 +31,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from solonav.baselines.crowdnav_rl import GAMMA, LOOKAHEADS, QUERYING_LOOKAHEADS, lookahead_values
+from solonav.baselines.crowdnav_rl import (
+    GAMMA,
+    LOOKAHEADS,
+    QUERYING_LOOKAHEADS,
+    lookahead_values,
+    stop_or_explore,
+)
 from solonav.baselines.crowdnav_train import (
     ModelSelection,
     ReplayMemory,
@@ -43,8 +49,9 @@ from solonav.baselines.crowdnav_train import (
     il_world_config,
     step_reward,
     td_targets,
+    validation_summary,
 )
-from solonav.baselines.joint_state import action_space, full_states, rotate
+from solonav.baselines.joint_state import action_space, full_states, joint_state, rotate
 from solonav.baselines.value_nets import make_value_net
 from solonav.sim.scenarios import make_scene
 from solonav.sim.world import Event, World, WorldConfig
@@ -130,14 +137,11 @@ def run_episodes_together(worlds: Sequence[World], net: nn.Module, tasks: Sequen
             greedy = []
             for row, i in enumerate(members):
                 states[i].append(joint[row])
-                r = observations[i].robot
-                epsilon = tasks[i].epsilon
-                if float(np.linalg.norm(r.position - r.goal)) < r.radius:
-                    choices[i] = 0
-                elif epsilon > 0 and rngs[i].random() < epsilon:
-                    choices[i] = int(rngs[i].integers(len(actions)))
-                else:
+                chosen = stop_or_explore(observations[i].robot, tasks[i].epsilon, rngs[i], len(actions))
+                if chosen is None:
                     greedy.append(row)
+                else:
+                    choices[i] = chosen
             if greedy:
                 velocities = np.stack([
                     worlds[members[row]].peek_human_velocities()
@@ -154,11 +158,9 @@ def run_episodes_together(worlds: Sequence[World], net: nn.Module, tasks: Sequen
             rewards[i].append(step_reward(result.event, result.min_gap, dt))
             observations[i] = result.observation
             if result.done:
-                self_state, humans_state = full_states(result.observation)
-                last = rotate(torch.as_tensor(self_state[None]), torch.as_tensor(humans_state[None]),
-                              robot.kinematics)[0].float()
-                ends[i] = EpisodeRollout(torch.stack([*states[i], last]), np.asarray(rewards[i], dtype=np.float32),
-                                         result.event.value, worlds[i].time)
+                ends[i] = EpisodeRollout(torch.stack([*states[i], joint_state(result.observation)]),
+                                         np.asarray(rewards[i], dtype=np.float32), result.event.value,
+                                         worlds[i].time)
             else:
                 still.append(i)
         running = still
@@ -321,15 +323,7 @@ def validate_together(rollouts: Rollouts, net: nn.Module, n_cases: int = 100) ->
     """Greedy episodes on the first ``n_cases`` validation cases, all in one round: success/collision/timeout
     rates and the mean time of the successes (as :func:`~solonav.baselines.crowdnav_train.validate`)."""
     results = rollouts.run(net, [EpisodeTask("val", i, 0.0, 0) for i in range(n_cases)])
-    counts = {"success": 0, "collision": 0, "timeout": 0}
-    times = []
-    for result in results:
-        key = result.event if result.event in counts else "timeout"
-        counts[key] += 1
-        if result.event == Event.SUCCESS.value:
-            times.append(result.seconds)
-    return {**{k: v / n_cases for k, v in counts.items()}, "time": float(np.mean(times)) if times else None,
-            "cases": n_cases}
+    return validation_summary([(result.event, result.seconds) for result in results])
 
 
 def _remember(memory: ReplayMemory, target: nn.Module, results: Sequence[EpisodeRollout], discount: float) -> None:
