@@ -165,10 +165,19 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
     return net.eval(), record, memory
 
 
+def _cases_used_until(phase: dict) -> int:
+    """The first training case after those an RL phase ran: its planned end, or for a run cut short (a partial
+    record) the case after its last validation, so a continuation picks up where the stopped run was."""
+    if phase.get("partial"):
+        return int(phase["cases"][0]) + max(int(e["episode"]) for e in phase["evaluations"])
+    return int(phase["cases"][1])
+
+
 def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig, lookahead: str = "oracle",
                       seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
                       parallel: Parallel = Parallel()) -> tuple[nn.Module, dict]:
-    """More RL from saved weights, on the training cases after those the earlier phases used.
+    """More RL from saved weights, on the training cases after those the earlier phases used (for weights a
+    stopped run left, the cases after its last validation).
 
     The replay memory starts empty (the earlier run's is not saved); the first validation scores the starting
     weights, so the kept weights are never worse on validation than those given. The record is the earlier one
@@ -180,7 +189,7 @@ def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig,
     record = json.loads(weights.with_suffix(".json").read_text())
     kind = record["kind"]
     phases = [record["reinforcement_learning"], *record.get("continued", [])]
-    start = int(phases[-1]["cases"][1])
+    start = _cases_used_until(phases[-1])
     torch.manual_seed(seed)
     net = load_value_net(weights, kind)
 

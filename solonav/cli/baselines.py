@@ -36,7 +36,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=None,
                    help="torch threads of the learner (default: 1 with --sequential, else the cores)")
     p.add_argument("--workers", type=int, default=None,
-                   help="rollout worker processes (default: the cores; 0: this process)")
+                   help="rollout worker processes (default: the cores; 0 or 1: this process)")
+    p.set_defaults(workers_minimum=0)
     p.add_argument("--ray", default=None, metavar="local|ADDRESS",
                    help="rollout workers as Ray actors: 'local' starts Ray here, else a cluster address")
     p.add_argument("--episodes-per-round", type=int, default=10,
@@ -87,7 +88,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         parallel = Parallel()
         threads = args.threads or 1
     else:
-        workers = os.cpu_count() or 1 if args.workers is None else args.workers
+        workers = (os.cpu_count() or 1) if args.workers is None else args.workers
         parallel = Parallel(workers, args.ray, args.episodes_per_round, args.compile)
         threads = args.threads or os.cpu_count() or 1
     torch.set_num_threads(threads)

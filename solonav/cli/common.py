@@ -78,10 +78,12 @@ def point(text: str) -> tuple[float, float]:
 
 
 def _check_workers(args: argparse.Namespace) -> None:
-    """Every command's --workers (where it has one) is None for all cores or >= 1."""
+    """Every command's --workers (where it has one) is None for all cores or at least the command's minimum (1
+    unless its parser sets ``workers_minimum``)."""
     workers = getattr(args, "workers", None)
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    minimum = getattr(args, "workers_minimum", 1)
+    if workers is not None and workers < minimum:
+        raise ConfigError(f"--workers must be >= {minimum}, got {workers}")
 
 
 def _silence_stdout() -> None:

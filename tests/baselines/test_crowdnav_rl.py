@@ -375,6 +375,24 @@ def test_continue_training_extends_the_record(tmp_path, capsys):
     capsys.readouterr()
 
 
+def test_continuing_a_stopped_run_starts_after_its_last_validation(tmp_path, capsys):
+    """Weights a run left when stopped (a partial record) continue on the cases after its last validation, the
+    cases the uninterrupted run would have gone on with."""
+    first = tmp_path / "cadrl.pt"
+    assert train(["cadrl", "--il-episodes", "2", "--il-epochs", "1", "--rl-episodes", "2", "--evaluation-interval", "1",
+                 "--validation-cases", "1", "--sequential", "--out", str(first)]) == 0
+    record = json.loads(first.with_suffix(".json").read_text())
+    rl = record["reinforcement_learning"]
+    record["reinforcement_learning"] = {**rl, "partial": True, "cases": [2, 12],  # as if planned for 10, stopped at 2
+                                        "evaluations": rl["evaluations"][:3]}
+    first.with_suffix(".json").write_text(json.dumps(record))
+    more = tmp_path / "more.pt"
+    assert train(["cadrl", "--continue-from", str(first), "--rl-episodes", "1", "--evaluation-interval", "1",
+                 "--validation-cases", "1", "--sequential", "--out", str(more)]) == 0
+    assert json.loads(more.with_suffix(".json").read_text())["continued"][0]["cases"] == [4, 5]
+    capsys.readouterr()
+
+
 def train(argv: list[str]) -> int:
     """``solonav baselines train ARGV``: the trainer's one command line."""
     return solonav_main(["baselines", "train", *argv])
