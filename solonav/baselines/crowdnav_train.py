@@ -66,17 +66,25 @@ def discounted_values(rewards: Sequence[float], dt: float, v_pref: float, gamma:
     return values
 
 
-def il_world_config() -> WorldConfig:
-    """CrowdNav's IL setting: holonomic robot invisible to the humans (env.config defaults)."""
-    return WorldConfig(robot=RobotConfig(visible=False))
+def il_world_config(visible: bool = False) -> WorldConfig:
+    """CrowdNav's training world: a holonomic robot, invisible to the humans (env.config's default) or visible
+    (``visible = true``, CrowdNav's setting for its visible rows)."""
+    return WorldConfig(robot=RobotConfig(visible=visible))
+
+
+def il_safety_space(config: WorldConfig | None) -> float:
+    """The ORCA demonstrator's safety space: 0.15 m with the robot invisible, 0 with it visible (CrowdNav's
+    ``train.py``: humans that see the robot make room themselves)."""
+    return 0.0 if config is not None and config.robot.visible else 0.15
 
 
 def collect_il_data(n_episodes: int, scenario: str = "circle_crossing", split: str = "train", start: int = 0,
-                    config: WorldConfig | None = None, safety_space: float = 0.15, gamma: float = GAMMA,
+                    config: WorldConfig | None = None, safety_space: float | None = None, gamma: float = GAMMA,
                     scenario_options: dict | None = None) -> Transitions:
-    """Run the ORCA robot on ``n_episodes`` cases and return CrowdNav's IL transitions (success/collision only)."""
+    """Run the ORCA robot on ``n_episodes`` cases and return CrowdNav's IL transitions (success/collision only).
+    ``safety_space`` defaults to CrowdNav's for the world's visibility (:func:`il_safety_space`)."""
     world = World(config or il_world_config())
-    policy = ORCARobot(safety_space=safety_space)
+    policy = ORCARobot(safety_space=il_safety_space(config) if safety_space is None else safety_space)
     states: list[torch.Tensor] = []
     values: list[np.ndarray] = []
     outcomes: dict[str, int] = {}

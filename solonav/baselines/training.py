@@ -27,11 +27,14 @@ from solonav.baselines.crowdnav_train import (
     RLConfig,
     collect_il_data,
     fit_value_net,
+    il_safety_space,
+    il_world_config,
     train_rl,
     training_scenario_options,
 )
 from solonav.baselines.value_nets import make_value_net
 from solonav.baselines.vec_train import Rollouts, RolloutSetting, make_rollouts, train_rl_together
+from solonav.utils.validation import ConfigError
 
 CROWDNAV_SCHEDULE = RLConfig()  # CrowdNav's train.config: 10000 RL episodes, epsilon 0.5 -> 0.1 over 4000
 
@@ -60,7 +63,7 @@ class Parallel:
 
 def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, seed: int, kind: str,
               lookahead: str, say: Callable[[str], None], parallel: Parallel, rollouts: Rollouts | None = None,
-              checkpoint: Callable[[ModelSelection], None] | None = None) -> dict:
+              checkpoint: Callable[[ModelSelection], None] | None = None, visible: bool = False) -> dict:
     """One RL phase of :func:`train_baseline` or :func:`continue_training`: run it, keep the best weights in
     ``net``, and return the phase's record (losses averaged per 100 episodes). ``checkpoint`` is called after
     every validation."""
@@ -70,8 +73,9 @@ def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, se
 
     scenario_options = training_scenario_options(kind)
     if rollouts is None:
-        run = train_rl(net, rl, start=start, memory=memory, seed=seed, scenario_options=scenario_options,
-                       lookahead=lookahead, progress=progress, checkpoint=checkpoint)
+        run = train_rl(net, rl, config=il_world_config(visible), start=start, memory=memory, seed=seed,
+                       scenario_options=scenario_options, lookahead=lookahead, progress=progress,
+                       checkpoint=checkpoint)
     else:
         run = train_rl_together(net, rollouts, rl, start=start, memory=memory, seed=seed,
                                 episodes_per_round=parallel.episodes_per_round, compile=parallel.compile,
@@ -82,24 +86,26 @@ def _rl_phase(net: nn.Module, rl: RLConfig, start: int, memory: ReplayMemory, se
             "losses_every_100": [round(float(np.mean(losses[i:i + 100])), 6) for i in range(0, len(losses), 100)]}
 
 
-def _open_rollouts(kind: str, lookahead: str, parallel: Parallel) -> Rollouts | None:
+def _open_rollouts(kind: str, lookahead: str, parallel: Parallel, visible: bool = False) -> Rollouts | None:
     """The rollout workers of a non-sequential ``parallel`` (None for CrowdNav's sequential loop)."""
     if parallel.sequential:
         return None
     setting = RolloutSetting(kind, scenario_options=tuple(training_scenario_options(kind).items()),
-                             lookahead=lookahead)
+                             lookahead=lookahead, world=il_world_config(visible))
     return make_rollouts(setting, parallel.workers, parallel.ray)
 
 
 def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 3000, il_epochs: int = 50,
                    il_lr: float = 0.01, rl: RLConfig | None = CROWDNAV_SCHEDULE, lookahead: str = "oracle",
                    seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
-                   parallel: Parallel = Parallel()) -> tuple[nn.Module, dict, ReplayMemory]:
+                   parallel: Parallel = Parallel(), visible: bool = False) -> tuple[nn.Module, dict, ReplayMemory]:
     """CrowdNav's whole training of a ``kind`` network: IL from ORCA episodes, then RL (``rl=None``: IL only).
 
     IL runs train cases ``0 .. il_episodes - 1``, RL the cases after them, so no case is seen twice. CADRL's cases
     have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five; the robot is
-    holonomic and invisible (CrowdNav's ``env.config``). The saved weights are RL's best on validation (success
+    holonomic and invisible to the humans (CrowdNav's ``env.config``), or with ``visible`` seen by them in IL, RL
+    and validation alike, with the ORCA demonstrator's safety space 0 (CrowdNav's ``train.py``). The saved weights
+    are RL's best on validation (success
     rate, then time, every ``rl.evaluation_interval`` episodes), the record says which. ``command``, the command
     line that ran this (``solonav baselines train ...``), is kept in the record. ``parallel`` says how the work
     is spread (:class:`Parallel`; the default is CrowdNav's loop, one episode at a time).
@@ -108,10 +114,10 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     torch.manual_seed(seed)
     net = make_value_net(kind)
     options = training_scenario_options(kind)
-    rollouts = _open_rollouts(kind, lookahead, parallel)
+    rollouts = _open_rollouts(kind, lookahead, parallel, visible)
     try:
         return _train_baseline(kind, net, options, rollouts, out, il_episodes, il_epochs, il_lr, rl, lookahead, seed,
-                               say, command, parallel)
+                               say, command, parallel, visible)
     finally:
         if rollouts is not None:
             rollouts.close()
@@ -119,10 +125,11 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
 
 def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts | None, out: str | Path | None,
                     il_episodes: int, il_epochs: int, il_lr: float, rl: RLConfig | None, lookahead: str, seed: int,
-                    say: Callable[[str], None], command: str | None, parallel: Parallel,
+                    say: Callable[[str], None], command: str | None, parallel: Parallel, visible: bool,
                     ) -> tuple[nn.Module, dict, ReplayMemory]:
     t0 = time.perf_counter()
-    data = (collect_il_data(il_episodes, scenario_options=options) if rollouts is None
+    world = il_world_config(visible)
+    data = (collect_il_data(il_episodes, config=world, scenario_options=options) if rollouts is None
             else rollouts.collect_il(range(il_episodes)))
     collect_seconds = time.perf_counter() - t0
     say(f"IL data: {len(data.states)} transitions from {il_episodes} ORCA episodes {data.outcomes} "
@@ -134,10 +141,13 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
     say(f"IL fit: {il_epochs} epochs, MSE {losses[0]:.4f} -> {losses[-1]:.4f} ({fit_seconds:.0f} s)")
     record: dict = {
         "kind": kind, "seed": seed, "scenario": "circle_crossing", "scenario_options": options,
-        "world": "holonomic robot, invisible to the humans, ORCA humans (CrowdNav env.config)",
+        "world": f"holonomic robot, {'visible' if visible else 'invisible'} to the humans, ORCA humans "
+                 f"(CrowdNav env.config{', robot visible = true' if visible else ''})",
+        "robot_visible": visible,
         "torch_threads": torch.get_num_threads(), "torch": torch.__version__, "parallel": parallel.record(),
         "imitation_learning": {
-            "demonstrator": "orca (safety_space 0.15, robot invisible)", "split": "train",
+            "demonstrator": f"orca (safety_space {il_safety_space(world):g}, robot "
+                            f"{'visible' if visible else 'invisible'})", "split": "train",
             "cases": [0, il_episodes], "epochs": il_epochs, "lr": il_lr, "transitions": len(data.states),
             "outcomes": data.outcomes, "collect_seconds": round(collect_seconds, 2),
             "fit_seconds": round(fit_seconds, 2), "losses": [round(loss, 6) for loss in losses]},
@@ -159,7 +169,8 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
 
     if rl is not None and rl.episodes > 0:
         record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, kind, lookahead, say,
-                                                     parallel, rollouts, checkpoint if out is not None else None)
+                                                     parallel, rollouts, checkpoint if out is not None else None,
+                                                     visible)
     if out is not None:
         save_value_net(net, out, record)
     return net.eval(), record, memory
@@ -175,27 +186,33 @@ def _cases_used_until(phase: dict) -> int:
 
 def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig, lookahead: str = "oracle",
                       seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
-                      parallel: Parallel = Parallel()) -> tuple[nn.Module, dict]:
+                      parallel: Parallel = Parallel(), visible: bool | None = None) -> tuple[nn.Module, dict]:
     """More RL from saved weights, on the training cases after those the earlier phases used (for weights a
     stopped run left, the cases after its last validation).
 
-    The replay memory starts empty (the earlier run's is not saved); the first validation scores the starting
-    weights, so the kept weights are never worse on validation than those given. The record is the earlier one
-    with this phase appended under ``continued``, and ``command`` (this run's command line) appended to its
-    ``command`` after `` && ``.
+    The replay memory starts empty (the earlier run's is not saved); the robot is visible to the humans or not as
+    in the earlier run (its record's ``robot_visible``; a ``visible`` given that differs is refused); the first
+    validation scores the starting weights, so the kept weights are never worse on validation than those given.
+    The record is the earlier one with this phase appended under ``continued``, and ``command`` (this run's command
+    line) appended to its ``command`` after `` && ``.
     """
     say = log or (lambda message: None)
     weights = Path(weights)
     record = json.loads(weights.with_suffix(".json").read_text())
     kind = record["kind"]
-    phases = [record["reinforcement_learning"], *record.get("continued", [])]
-    start = _cases_used_until(phases[-1])
+    trained_visible = bool(record.get("robot_visible", False))
+    if visible is not None and visible != trained_visible:
+        raise ConfigError(f"visible={visible} differs from the setting {weights} were trained in "
+                          f"(robot_visible={trained_visible}); continue them in their own setting")
+    visible = trained_visible
+    phases = [phase for phase in (record.get("reinforcement_learning"), *record.get("continued", [])) if phase]
+    start = _cases_used_until(phases[-1]) if phases else int(record["imitation_learning"]["cases"][1])
     torch.manual_seed(seed)
     net = load_value_net(weights, kind)
-
-    rollouts = _open_rollouts(kind, lookahead, parallel)
+    rollouts = _open_rollouts(kind, lookahead, parallel, visible)
     try:
-        phase = _rl_phase(net, rl, start, ReplayMemory(rl.capacity), seed, kind, lookahead, say, parallel, rollouts)
+        phase = _rl_phase(net, rl, start, ReplayMemory(rl.capacity), seed, kind, lookahead, say, parallel, rollouts,
+                          visible=visible)
     finally:
         if rollouts is not None:
             rollouts.close()

@@ -48,6 +48,10 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--sequential", action="store_true",
                    help="CrowdNav's loop exactly: one episode at a time in this process, eager SGD, one thread "
                         "(overrides --workers, --ray, --episodes-per-round, --compile)")
+    p.add_argument("--visible", action="store_true",
+                   help="the robot visible to the humans in IL, RL and validation, the ORCA demonstrator's safety "
+                        "space 0 (CrowdNav's robot visible = true, the setting of its visible rows); with "
+                        "--continue-from the weights' own setting is kept and must agree")
     p.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
     p.set_defaults(func=cmd_train, command_parser=p)
     return baselines
@@ -98,11 +102,12 @@ def cmd_train(args: argparse.Namespace) -> int:
     log = lambda m: print(m, flush=True)  # noqa: E731
     if args.continue_from:
         _, record = continue_training(args.continue_from, args.out, rl, args.lookahead, args.seed, log, command,
-                                      parallel)
+                                      parallel, visible=args.visible or None)
         print(json.dumps({"command": record["command"], "kept": record["continued"][-1]["kept"]}, indent=2))
         return 0
     _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
-                                  args.lookahead, args.seed, log=log, command=command, parallel=parallel)
+                                  args.lookahead, args.seed, log=log, command=command, parallel=parallel,
+                                  visible=args.visible)
     summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}
     summary["kept"] = record.get("reinforcement_learning", {}).get("kept")
     print(json.dumps(summary, indent=2, sort_keys=True))

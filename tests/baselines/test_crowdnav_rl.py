@@ -393,6 +393,35 @@ def test_continuing_a_stopped_run_starts_after_its_last_validation(tmp_path, cap
     capsys.readouterr()
 
 
+def test_visible_training_lets_the_humans_see_the_robot(tmp_path, capsys):
+    """--visible: the humans see the robot in IL (whose ORCA demonstrator then keeps no safety space, CrowdNav's
+    rule) and in RL; the record says so, a continuation keeps the setting and refuses another."""
+    from solonav.baselines.crowdnav_train import collect_il_data, il_safety_space, il_world_config
+
+    assert il_safety_space(il_world_config(True)) == 0.0 and il_safety_space(il_world_config(False)) == 0.15
+    seen, unseen = collect_il_data(3, config=il_world_config(True)), collect_il_data(3)
+    assert not torch.equal(seen.states[:50], unseen.states[:50])  # the humans make room for a robot they see
+    out = tmp_path / "cadrl.pt"
+    assert train(["cadrl", "--il-episodes", "2", "--il-epochs", "1", "--rl-episodes", "1", "--evaluation-interval",
+                  "1", "--validation-cases", "1", "--workers", "1", "--episodes-per-round", "1", "--no-compile",
+                  "--visible", "--out", str(out)]) == 0
+    record = json.loads(out.with_suffix(".json").read_text())
+    assert record["robot_visible"] is True and "visible to the humans" in record["world"]
+    assert record["imitation_learning"]["demonstrator"] == "orca (safety_space 0, robot visible)"
+    assert record["command"].endswith(f"--visible --out {out}")
+    more = tmp_path / "more.pt"
+    assert train(["cadrl", "--continue-from", str(out), "--rl-episodes", "1", "--evaluation-interval", "1",
+                  "--validation-cases", "1", "--sequential", "--out", str(more)]) == 0
+    assert json.loads(more.with_suffix(".json").read_text())["robot_visible"] is True
+    invisible = tmp_path / "invisible.pt"
+    assert train(["cadrl", "--il-episodes", "2", "--il-epochs", "1", "--rl-episodes", "0", "--sequential",
+                  "--out", str(invisible)]) == 0
+    assert json.loads(invisible.with_suffix(".json").read_text())["robot_visible"] is False
+    capsys.readouterr()
+    assert train(["cadrl", "--continue-from", str(invisible), "--rl-episodes", "1", "--visible", "--sequential"]) == 2
+    assert "differs from the setting" in capsys.readouterr().err
+
+
 def train(argv: list[str]) -> int:
     """``solonav baselines train ARGV``: the trainer's one command line."""
     return solonav_main(["baselines", "train", *argv])
