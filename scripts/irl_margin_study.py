@@ -228,7 +228,16 @@ def main(argv: list[str] | None = None) -> int:
     stack = FeatureStack(LocalGrid(3, 3, 1.0))
     splits = load_samples(DemoDataset.open(args.data), stack)
     report: dict = {"data": args.data, "samples": {k: len(v) for k, v in splits.items()}}
-    tmp = Path(tempfile.mkdtemp(prefix="margin-"))
+    with tempfile.TemporaryDirectory(prefix="margin-") as scratch:  # the study's models, gone when it ends
+        _run_parts(args, parts, stack, splits, report, Path(scratch))
+    if args.json:
+        atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
+    return 0
+
+
+def _run_parts(args: argparse.Namespace, parts: set[int], stack: FeatureStack, splits: dict, report: dict,
+               tmp: Path) -> None:
+    """The study's parts ``parts``, their figures printed and put into ``report``."""
     dataset = DemoDataset.open(args.data)
     held_out, held_splits = (args.held_out, ("train", "val", "test")) if args.held_out else (args.data, ("test",))
 
@@ -358,9 +367,6 @@ def main(argv: list[str] | None = None) -> int:
     if 9 in parts:
         print(f"## 9. the robot's own share, on {held_out}: samples ranked by the sudden changes the robot caused")
         report["robot_caused"] = robot_caused_part(args.data, held_out, held_splits, stack, tmp, args.episodes)
-    if args.json:
-        atomic_write_text(Path(args.json), json.dumps(report, indent=2, default=str))
-    return 0
 
 
 if __name__ == "__main__":
