@@ -4,7 +4,9 @@ A policy is anything with ``reset(info)`` and ``act(observation) -> command`` (:
 Each one is registered once in :data:`POLICIES` (lazily, as ``"module:attribute"``, so listing them imports no torch)
 with the options it takes: a map from the option's name on the command line (``--safety-space`` is
 ``safety_space``; ``--no-safety`` gives ``safety`` = False) to the keyword its constructor takes, and the options it
-cannot do without. The command line reads these declarations; nothing else knows which policy takes what.
+cannot do without. A policy may also declare ``setting``: keywords it takes from the episode's setting rather than
+from an option (the value networks take ``visible``, to load the weights trained with the robot seen or unseen).
+The command line reads these declarations; nothing else knows which policy takes what.
 
 A factory is a picklable ``functools.partial``, so worker processes build their own policy.
 """
@@ -22,6 +24,7 @@ from solonav.utils.validation import ConfigError
 POLICIES: Registry[Callable[..., RobotPolicy]] = Registry("policy")
 
 _VALUE_OPTIONS = {"model": "weights", "lookahead": "lookahead"}
+_VALUE_SETTING = {"visible": "visible"}
 POLICIES.register("orca", "solonav.baselines.orca:ORCARobot", options={"safety_space": "safety_space"},
                   description="ORCA through RVO2, as CrowdNav's ORCA robot")
 POLICIES.register("straight", "solonav.baselines.straight:StraightToGoal", description="straight at the goal")
@@ -38,11 +41,11 @@ POLICIES.register("crowdnav-rl", "solonav.baselines.crowdnav_rl:value_network_po
                   options={"model": "weights"}, required=("model",),
                   description="a CADRL / LSTM-RL / SARL value network from --model")
 POLICIES.register("sarl", "solonav.baselines.crowdnav_rl:sarl_policy", options=_VALUE_OPTIONS,
-                  description="SARL, the shipped weights")
+                  setting=_VALUE_SETTING, description="SARL, the shipped weights")
 POLICIES.register("lstm-rl", "solonav.baselines.crowdnav_rl:lstm_rl_policy", options=_VALUE_OPTIONS,
-                  description="LSTM-RL, the shipped weights")
+                  setting=_VALUE_SETTING, description="LSTM-RL, the shipped weights")
 POLICIES.register("cadrl", "solonav.baselines.crowdnav_rl:cadrl_policy", options=_VALUE_OPTIONS,
-                  description="CADRL, the shipped weights")
+                  setting=_VALUE_SETTING, description="CADRL, the shipped weights")
 
 
 NEGATED_FLAGS = {"safety": "--no-safety"}
@@ -60,11 +63,13 @@ def policy_class(name: str) -> Callable[..., RobotPolicy]:
     return POLICIES.get(name)
 
 
-def policy_options(name: str, given: Mapping[str, Any]) -> dict[str, Any]:
+def policy_options(name: str, given: Mapping[str, Any], setting: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The constructor keywords of policy ``name`` from the options ``given`` by their command-line names (None:
-    not given). An option the policy does not declare, or a required one missing, is refused by name."""
+    not given), and from the episode's ``setting`` (e.g. ``{"visible": True}``) those the policy declares it
+    takes. An option the policy does not declare, or a required one missing, is refused by name."""
     declared: dict[str, str] = POLICIES.info(name).get("options", {})
-    options = {}
+    options = {keyword: setting[key] for key, keyword in POLICIES.info(name).get("setting", {}).items()
+               if setting is not None and setting.get(key) is not None}
     for option, value in given.items():
         if value is None:
             continue

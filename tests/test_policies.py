@@ -16,7 +16,8 @@ def test_every_policy_resolves_and_takes_its_declared_options(name):
     assert callable(factory)
     parameters = inspect.signature(factory).parameters
     takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
-    for keyword in POLICIES.info(name).get("options", {}).values():
+    declared = {**POLICIES.info(name).get("options", {}), **POLICIES.info(name).get("setting", {})}
+    for keyword in declared.values():
         assert keyword in parameters or takes_any, f"{name} declares {keyword!r} but does not take it"
     assert POLICIES.info(name).get("description")
 
@@ -26,6 +27,15 @@ def test_options_map_to_constructor_keywords():
     assert policy_options("sarl", {"model": "w.pt", "lookahead": "oracle"}) == {"weights": "w.pt",
                                                                                 "lookahead": "oracle"}
     assert policy_options("solo", {"model": "m.pt"}) == {"model": "m.pt"}
+
+
+def test_the_setting_reaches_only_the_policies_that_take_it():
+    """The value networks take the robot's visibility from the episode's setting (to load the weights trained in
+    it); the others are not handed it."""
+    assert policy_options("cadrl", {}, {"visible": True}) == {"visible": True}
+    assert policy_options("sarl", {"model": "w.pt"}, {"visible": False}) == {"weights": "w.pt", "visible": False}
+    assert policy_options("orca", {}, {"visible": True}) == {}
+    assert policy_options("solo", {}, {"visible": None}) == {}
 
 
 def test_an_undeclared_option_is_refused_naming_the_policies_that_take_it():

@@ -26,6 +26,7 @@ import torch
 from torch import nn
 
 from solonav.baselines.joint_state import ActionSpace, action_space, full_states, joint_state, rotate
+from solonav.baselines.shipped import shipped_path
 from solonav.baselines.value_nets import VALUE_NETWORKS, make_value_net
 from solonav.sim.crowdnav_reward import CROWDNAV_REWARD
 from solonav.sim.robot import Command
@@ -237,13 +238,12 @@ def load_value_net(path: str | Path, kind: str | None = None) -> nn.Module:
 
 
 
-SHIPPED_DIR = Path(__file__).resolve().parent.parent / "data" / "models" / "baselines"
-
-
-def shipped_weights(kind: str) -> Path:
-    """The shipped weights of ``kind`` (``solonav/data/models/baselines/<kind>.pt``, record beside it)."""
+def shipped_weights(kind: str, visible: bool = False) -> Path:
+    """The shipped weights of ``kind`` (``solonav/data/models/baselines/<kind>.pt``, record beside it), trained with
+    the robot invisible to the humans; for a robot the humans see (``visible``), ``<kind>_visible.pt``, trained so
+    (``solonav baselines train --visible``, CrowdNav's protocol for its visible rows), where it is shipped."""
     VALUE_NETWORKS.info(kind)  # names the valid kinds
-    path = SHIPPED_DIR / f"{kind}.pt"
+    path = shipped_path(kind, visible)
     if not path.is_file():
         raise ConfigError(f"no shipped {kind} weights at {path}; train them with "
                           f"`solonav baselines train {kind} --out {path}`")
@@ -263,16 +263,19 @@ def value_network_policy(weights: str | Path | None = None, epsilon: float = 0.0
     return ValueNetworkPolicy(net, getattr(net, "kind", None), epsilon=epsilon, seed=seed, lookahead=lookahead)
 
 
-def sarl_policy(lookahead: str = "cv", weights: str | Path | None = None) -> ValueNetworkPolicy:
-    """The shipped SARL (for ``solonav.policies``)."""
-    return value_network_policy(weights, lookahead=lookahead, kind="sarl")
+def sarl_policy(lookahead: str = "cv", weights: str | Path | None = None, visible: bool = False
+                ) -> ValueNetworkPolicy:
+    """The shipped SARL for a robot the humans see or not (:func:`shipped_weights`; for ``solonav.policies``)."""
+    return value_network_policy(weights or shipped_weights("sarl", visible), lookahead=lookahead, kind="sarl")
 
 
-def lstm_rl_policy(lookahead: str = "cv", weights: str | Path | None = None) -> ValueNetworkPolicy:
-    """The shipped LSTM-RL (for ``solonav.policies``)."""
-    return value_network_policy(weights, lookahead=lookahead, kind="lstm_rl")
+def lstm_rl_policy(lookahead: str = "cv", weights: str | Path | None = None, visible: bool = False
+                   ) -> ValueNetworkPolicy:
+    """The shipped LSTM-RL for a robot the humans see or not (:func:`shipped_weights`; for ``solonav.policies``)."""
+    return value_network_policy(weights or shipped_weights("lstm_rl", visible), lookahead=lookahead, kind="lstm_rl")
 
 
-def cadrl_policy(lookahead: str = "cv", weights: str | Path | None = None) -> ValueNetworkPolicy:
-    """The shipped CADRL (for ``solonav.policies``)."""
-    return value_network_policy(weights, lookahead=lookahead, kind="cadrl")
+def cadrl_policy(lookahead: str = "cv", weights: str | Path | None = None, visible: bool = False
+                 ) -> ValueNetworkPolicy:
+    """The shipped CADRL for a robot the humans see or not (:func:`shipped_weights`; for ``solonav.policies``)."""
+    return value_network_policy(weights or shipped_weights("cadrl", visible), lookahead=lookahead, kind="cadrl")

@@ -176,7 +176,7 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
     return net.eval(), record, memory
 
 
-def _cases_used_until(phase: dict) -> int:
+def cases_used_until(phase: dict) -> int:
     """The first training case after those an RL phase ran: its planned end, or for a run cut short (a partial
     record) the case after its last validation, so a continuation picks up where the stopped run was."""
     if phase.get("partial"):
@@ -206,7 +206,7 @@ def continue_training(weights: str | Path, out: str | Path | None, rl: RLConfig,
                           f"(robot_visible={trained_visible}); continue them in their own setting")
     visible = trained_visible
     phases = [phase for phase in (record.get("reinforcement_learning"), *record.get("continued", [])) if phase]
-    start = _cases_used_until(phases[-1]) if phases else int(record["imitation_learning"]["cases"][1])
+    start = cases_used_until(phases[-1]) if phases else int(record["imitation_learning"]["cases"][1])
     torch.manual_seed(seed)
     net = load_value_net(weights, kind)
     rollouts = _open_rollouts(kind, lookahead, parallel, visible)

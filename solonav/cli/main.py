@@ -25,7 +25,7 @@ def _policy_options(args: argparse.Namespace) -> dict:
         raise ConfigError(f"--model: no such file {model!r}")
     given = {"lookahead": getattr(args, "lookahead", None), "safety_space": getattr(args, "safety_space", None),
              "model": model, "safety": False if getattr(args, "no_safety", False) else None}
-    return policy_options(args.policy, given)
+    return policy_options(args.policy, given, setting={"visible": bool(getattr(args, "visible", False))})
 
 
 MAX_EPISODES = 100_000  # every episode's result stays in memory until the summary

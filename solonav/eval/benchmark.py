@@ -60,6 +60,7 @@ class Method:
     options: tuple = ()
     weights: str | None = None  # a file whose digest goes into the results header
     per_setting: tuple = ()  # (setting, ((option, value), ...)) extra options
+    weights_by_setting: tuple = ()  # (setting, file): weights that differ by setting (digested instead of weights)
     kinematics: str = "holonomic"
     figure5: bool = True
 
@@ -67,8 +68,22 @@ class Method:
         check_in(f"method {self.key}: kinematics", self.kinematics, KINEMATICS)
 
     def options_for(self, setting: str) -> dict:
+        """This method's own options in ``setting`` (the results header's ``options``)."""
         extra = dict(dict(self.per_setting).get(setting, ()))
         return {**dict(self.options), **extra}
+
+    def factory(self, setting: str) -> Callable:
+        """The policy's constructor in ``setting``: with what the policy takes from the setting (the
+        ``solonav.policies`` ``setting`` declarations: the value networks load the weights trained in it) and this
+        method's options."""
+        from solonav.policies import policy_factory, policy_options
+
+        taken = policy_options(self.policy, {}, {"visible": setting == "visible"})
+        return policy_factory(self.policy, **{**taken, **self.options_for(setting)})
+
+    def weights_for(self, setting: str) -> str | None:
+        """The weights file this method runs on in ``setting``."""
+        return dict(self.weights_by_setting).get(setting, self.weights)
 
 
 def _models_dir() -> Path:
@@ -173,7 +188,7 @@ def group_header(method: Method, setting: str, scenario: str, split: str) -> dic
     from solonav import __version__
 
     header = {"format": FORMAT_VERSION, "method": method.key, "policy": method.policy,
-              "options": method.options_for(setting), "weights_sha256": file_digest(method.weights),
+              "options": method.options_for(setting), "weights_sha256": file_digest(method.weights_for(setting)),
               "kinematics": method.kinematics, "setting": setting, "scenario": scenario, "split": split,
               "solonav": __version__}
     if scenario in REPLAY_SCENARIOS:  # the cases and the crowd model of a recorded scene
@@ -191,8 +206,9 @@ def _open_groups(config: BenchmarkConfig, out: Path) -> list[tuple[Method, str, 
         for setting in config.settings:
             for key in config.methods:
                 method = methods[key]
-                if method.weights is not None and not Path(method.weights).is_file():
-                    raise ConfigError(f"method {key}: no weights at {method.weights}")
+                weights = method.weights_for(setting)
+                if weights is not None and not Path(weights).is_file():
+                    raise ConfigError(f"method {key}: no weights at {weights}")
                 header = group_header(method, setting, scenario, config.split)
                 path = out / "episodes" / f"{scenario}__{setting}__{key}.jsonl"
                 groups.append((method, setting, scenario, GroupFile.open(path, header)))
@@ -202,12 +218,11 @@ def _open_groups(config: BenchmarkConfig, out: Path) -> list[tuple[Method, str, 
 def _missing_results(config: BenchmarkConfig, method: Method, setting: str, scenario: str,
                      group: GroupFile) -> Iterable[EpisodeResult]:
     """The episodes of ``group`` that no earlier run finished, run on workers or Ray as they come."""
-    from solonav.policies import policy_factory
 
     missing = [EpisodeSpec(scenario, config.split, i) for i in range(config.episodes) if i not in group.episodes]
     if not missing:
         return ()
-    factory = policy_factory(method.policy, **method.options_for(setting))
+    factory = method.factory(setting)
     wc = world_config(setting, method.kinematics, scenario)
     if config.ray_address:
         return ray_episodes(factory, missing, wc, config.ray_address)
@@ -338,7 +353,6 @@ def write_table2(rows: list[dict], out: Path) -> tuple[Path, Path]:
 def write_figure5(config: BenchmarkConfig, out: Path) -> Path | None:
     """Figure 5: each method's trajectory on the same case (circle crossing, visible, ``figure_index``)."""
     from solonav.eval.plots import plot_methods
-    from solonav.policies import policy_factory
     from solonav.sim.scenarios import make_scene
     from solonav.sim.world import World
 
@@ -351,7 +365,7 @@ def write_figure5(config: BenchmarkConfig, out: Path) -> Path | None:
         method = methods[key]
         if not method.figure5:
             continue
-        policy = policy_factory(method.policy, **method.options_for(setting))()
+        policy = method.factory(setting)()
         result = run_episode(World(world_config(setting, method.kinematics)), policy, spec, keep_trajectory=True)
         trajectories[method.label] = result.trajectory
         outcomes[method.label] = result.metrics.outcome
