@@ -41,6 +41,9 @@ def register(sub) -> None:
     p.add_argument("--demo-cases", type=int, default=200, help="Table III: test cases per demonstrator")
     p.add_argument("--no-table3", action="store_true", help="skip Table III (no demonstrations recorded)")
     p.add_argument("--fresh", action="store_true", help="delete the results of earlier runs in --out first")
+    p.add_argument("--rerun-changed", action="store_true",
+                   help="run again the groups whose stored configuration differs from now (retrained weights, "
+                        "other options) instead of refusing them; the others are reused")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_benchmark)
@@ -70,7 +73,8 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
                              scenarios=parse_list("--scenarios", args.scenarios or defaults[2],
                                                   REPLAY_SCENARIOS if table4 else SCENARIOS + REPLAY_SCENARIOS),
                              workers=args.workers, ray_address=args.ray, figure_index=args.figure_index,
-                             demo_cases=args.demo_cases, table3=not (args.no_table3 or table4))
+                             demo_cases=args.demo_cases, table3=not (args.no_table3 or table4),
+                             rerun_changed=args.rerun_changed)
     out = Path(args.out)
     if args.fresh:
         for name in ("episodes", "demos"):

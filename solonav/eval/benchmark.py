@@ -34,7 +34,7 @@ import numpy as np
 
 from solonav.eval.metrics import aggregate
 from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
-from solonav.eval.results import GroupFile, file_digest, result_row, row_metrics
+from solonav.eval.results import GroupFile, file_digest, result_row, row_metrics, stored_header
 from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, ray_episodes, run_episode
 from solonav.utils.io import atomic_write_text, nan_to_null
 from solonav.utils.validation import ConfigError, check_in
@@ -149,6 +149,7 @@ class BenchmarkConfig:
     figure_index: int = 0  # Figure 5's case
     demo_cases: int = 200  # Table III: demonstration cases per demonstrator (CrowdNav test cases)
     table3: bool = True
+    rerun_changed: bool = False  # groups whose stored configuration differs (e.g. retrained weights) start again
 
     def __post_init__(self) -> None:
         if not isinstance(self.episodes, int) or self.episodes < 1:
@@ -198,8 +199,10 @@ def group_header(method: Method, setting: str, scenario: str, split: str) -> dic
     return header
 
 
-def _open_groups(config: BenchmarkConfig, out: Path) -> list[tuple[Method, str, str, GroupFile]]:
-    """Every (method, setting, scenario) group of ``config`` with its results file (what earlier runs finished)."""
+def _open_groups(config: BenchmarkConfig, out: Path, log: Callable[[str], None] = lambda message: None,
+                 ) -> list[tuple[Method, str, str, GroupFile]]:
+    """Every (method, setting, scenario) group of ``config`` with its results file (what earlier runs finished).
+    A file of another configuration is refused, or with ``config.rerun_changed`` started again."""
     methods = default_methods()
     groups = []
     for scenario in config.scenarios:
@@ -211,6 +214,9 @@ def _open_groups(config: BenchmarkConfig, out: Path) -> list[tuple[Method, str, 
                     raise ConfigError(f"method {key}: no weights at {weights}")
                 header = group_header(method, setting, scenario, config.split)
                 path = out / "episodes" / f"{scenario}__{setting}__{key}.jsonl"
+                if config.rerun_changed and stored_header(path) not in (None, header):
+                    log(f"{path.name}: its configuration changed (weights or options); running the group again")
+                    path.unlink()
                 groups.append((method, setting, scenario, GroupFile.open(path, header)))
     return groups
 
@@ -233,7 +239,7 @@ def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
                   log: Callable[[str], None] = print) -> dict:
     """Run every missing episode, then write Tables II and III and Figure 5; returns the summary rows."""
     out = Path(config.out)
-    groups = _open_groups(config, out)
+    groups = _open_groups(config, out, log)
     finished = sum(len([i for i in g.episodes if i < config.episodes]) for *_, g in groups)
     bar = None
     if progress:

@@ -28,6 +28,16 @@ def file_digest(path: str | os.PathLike | None) -> str | None:
     return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
 
 
+def stored_header(path: Path) -> dict | None:
+    """The header a group's results file was written with (None: no file, or no readable header)."""
+    try:
+        with path.open("rb") as f:
+            first = json.loads(f.readline())
+    except (OSError, json.JSONDecodeError):
+        return None
+    return first.get("header") if isinstance(first, dict) else None
+
+
 @dataclass
 class GroupFile:
     """One group's JSON-lines results file: a header line, then one line per episode."""

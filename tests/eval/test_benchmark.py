@@ -73,6 +73,22 @@ def test_benchmark_refuses_results_of_another_configuration(tmp_path):
         run_benchmark(small(tmp_path, episodes=1, methods=("orca",)), log=lambda m: None)
 
 
+def test_rerun_changed_runs_again_only_the_groups_whose_configuration_changed(tmp_path):
+    config = small(tmp_path, episodes=1)
+    run_benchmark(config, log=lambda m: None)
+    episodes = tmp_path / "bench" / "episodes"
+    group = episodes / "circle_crossing__invisible__orca.jsonl"
+    lines = _lines(group)
+    header = json.loads(lines[0])
+    header["header"]["weights_sha256"] = "0" * 64  # as if the weights had been retrained since
+    group.write_text("\n".join([json.dumps(header), *lines[1:]]) + "\n")
+    said = []
+    again = run_benchmark(small(tmp_path, episodes=1, rerun_changed=True), log=said.append)
+    assert again["episodes_run"] == 1 and again["episodes_reused"] == 1  # orca ran again, social force reused
+    assert any("circle_crossing__invisible__orca.jsonl: its configuration changed" in m for m in said)
+    assert json.loads(_lines(group)[0])["header"]["weights_sha256"] != "0" * 64
+
+
 def test_group_file_refuses_garbage_in_the_middle(tmp_path):
     path = tmp_path / "g.jsonl"
     path.write_text('{"header": {"a": 1}}\nnot json\n{"index": 0}\n')
