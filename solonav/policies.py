@@ -38,7 +38,7 @@ POLICIES.register("solo-dirl", "solonav.planning.local_planner:solo_dirl_policy"
 POLICIES.register("solo-handset", "solonav.planning.handset:handset_policy", options={"safety": "safety"},
                   description="the SoLo planner on a hand-set linear cost of the T-DIRL model's layers")
 POLICIES.register("crowdnav-rl", "solonav.baselines.crowdnav_rl:value_network_policy",
-                  options={"model": "weights"}, required=("model",),
+                  options=_VALUE_OPTIONS, required=("model",),
                   description="a CADRL / LSTM-RL / SARL value network from --model")
 POLICIES.register("sarl", "solonav.baselines.crowdnav_rl:sarl_policy", options=_VALUE_OPTIONS,
                   setting=_VALUE_SETTING, description="SARL, the shipped weights")
