@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from solonav.baselines.shipped import shipped_path
 from solonav.eval.metrics import aggregate
 from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
 from solonav.eval.results import GroupFile, file_digest, result_row, row_metrics, stored_header
@@ -95,6 +96,10 @@ def default_methods() -> dict[str, Method]:
     ablations: a hand-set cost on the same layers, each reward without its safety check, and the shipped solo on a
     Fetch-like unicycle."""
     models = _models_dir()
+
+    def shipped(kind: str) -> tuple:  # the value network's weights in each setting (trained with the robot seen)
+        return tuple((setting, str(shipped_path(kind, setting == "visible"))) for setting in SETTINGS)
+
     tdirl, dirl = str(models / "solo_tdirl.pt"), str(models / "solo_dirl.pt")
     no_safety = (("safety", False),)
     methods = [
@@ -103,15 +108,15 @@ def default_methods() -> dict[str, Method]:
         # the same planner on a hand-set cost of the same layers: what learning buys (its weights live in its source)
         Method("solo-handset", "SoLo, hand-set cost", "solo-handset",
                weights=str(Path(__file__).resolve().parents[1] / "planning" / "handset.py")),
-        Method("sarl", "SARL", "sarl", weights=str(models / "baselines" / "sarl.pt")),
-        Method("lstm-rl", "LSTM-RL", "lstm-rl", weights=str(models / "baselines" / "lstm_rl.pt")),
-        Method("cadrl", "CADRL", "cadrl", weights=str(models / "baselines" / "cadrl.pt")),
-        Method("sarl-oracle", "SARL (oracle)", "sarl", (("lookahead", "oracle"),),
-               str(models / "baselines" / "sarl.pt"), figure5=False),
+        Method("sarl", "SARL", "sarl", weights_by_setting=shipped("sarl")),
+        Method("lstm-rl", "LSTM-RL", "lstm-rl", weights_by_setting=shipped("lstm_rl")),
+        Method("cadrl", "CADRL", "cadrl", weights_by_setting=shipped("cadrl")),
+        Method("sarl-oracle", "SARL (oracle)", "sarl", (("lookahead", "oracle"),), weights_by_setting=shipped("sarl"),
+               figure5=False),
         Method("lstm-rl-oracle", "LSTM-RL (oracle)", "lstm-rl", (("lookahead", "oracle"),),
-               str(models / "baselines" / "lstm_rl.pt"), figure5=False),
+               weights_by_setting=shipped("lstm_rl"), figure5=False),
         Method("cadrl-oracle", "CADRL (oracle)", "cadrl", (("lookahead", "oracle"),),
-               str(models / "baselines" / "cadrl.pt"), figure5=False),
+               weights_by_setting=shipped("cadrl"), figure5=False),
         Method("orca", "ORCA", "orca", per_setting=(("visible", (("safety_space", 0.15),)),
                                                      ("invisible", (("safety_space", 0.0),)))),
         Method("social-force", "Social force", "social-force"),

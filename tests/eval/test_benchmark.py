@@ -8,7 +8,7 @@ import json
 import pytest
 
 from solonav.eval.benchmark import BenchmarkConfig, run_benchmark, wilson_interval
-from solonav.eval.results import GroupFile
+from solonav.eval.results import GroupFile, file_digest
 from solonav.utils.validation import ConfigError
 
 
@@ -140,3 +140,19 @@ def test_benchmark_on_a_local_ray_instance_matches_processes(tmp_path, ray_local
     assert distributed["episodes_run"] == 8
     keys = ("success_rate", "collision_rate", "nav_time", "path_length", "invasion_rate", "svcr")
     assert [[r[k] for k in keys] for r in distributed["rows"]] == [[r[k] for k in keys] for r in local["rows"]]
+
+
+def test_value_networks_run_and_digest_the_weights_trained_in_each_setting():
+    """A value network's visible groups run (and their headers digest) the weights trained with the robot seen,
+    where shipped; its invisible groups the invisible-trained ones."""
+    from solonav.baselines.shipped import shipped_path
+    from solonav.eval.benchmark import default_methods, group_header
+
+    for key, kind in (("cadrl", "cadrl"), ("sarl-oracle", "sarl")):
+        method = default_methods()[key]
+        for setting in ("visible", "invisible"):
+            weights = shipped_path(kind, setting == "visible")
+            assert method.weights_for(setting) == str(weights)
+            assert method.factory(setting).keywords["visible"] is (setting == "visible")
+            header = group_header(method, setting, "circle_crossing", "test")
+            assert header["weights_sha256"] == file_digest(str(weights)) and "visible" not in header["options"]
