@@ -26,14 +26,14 @@ def validation_curve(record: Mapping) -> list[dict]:
     if phases[0] is None:
         raise ConfigError("the record has no reinforcement_learning phase to plot")
     points: list[dict] = []
-    offset = 0
+    first_case = int(phases[0]["cases"][0])
     for phase in phases:
+        offset = int(phase["cases"][0]) - first_case  # a phase's episodes follow the training cases it ran on
         for evaluation in phase.get("evaluations", []):
             if points and offset and evaluation["episode"] == 0:
                 continue  # a continued phase re-validates its starting weights: already plotted
             points.append({**evaluation, "episode": offset + evaluation["episode"],
                            "kept": evaluation == phase.get("kept")})
-        offset += int(phase.get("episodes") or phase["cases"][1] - phase["cases"][0])  # a partial record: its cases
     return points
 
 
