@@ -32,6 +32,7 @@ from solonav.baselines.crowdnav_train import (
     training_scenario_options,
 )
 from solonav.baselines.joint_state import action_space, joint_state, rotate
+from solonav.baselines.straight import StraightToGoal
 from solonav.baselines.value_nets import VALUE_NETWORKS, CADRLNet, LSTMRLNet, SARLNet, make_value_net
 from solonav.cli.main import main as solonav_main
 from solonav.sim.crowdnav_reward import CROWDNAV_REWARD
@@ -464,22 +465,24 @@ def test_step_lookahead_reward_is_the_simulators(kinematics="holonomic"):
     world = World(config)
     policy = ValueNetworkPolicy(make_value_net("sarl").eval(), lookahead="env")
     policy.bind_world(world)
+    driver = StraightToGoal()  # walks into people whatever the network's initial weights
     checked = {CROWDNAV_REWARD.collision: 0, "discomfort": 0}
     for case in range(3):
         scene = make_scene("circle_crossing", "test", case, human_num=10)
         observation = world.reset(scene)
         policy.reset(world.episode_info())
+        driver.reset(world.episode_info())
         actions = policy.actions
         history = []
         for step in range(32):
-            if step % 8 == 7:  # every action's reward from a replayed copy of the world, stepped once more
+            if step % 2 == 1:  # every action's reward from a replayed copy of the world, stepped once more
                 self_state, humans = full_states(observation)
                 s, h = torch.as_tensor(self_state)[None], torch.as_tensor(humans)[None]
                 heading = torch.as_tensor(actions.rotations) + (s[0, 8] if kinematics == "unicycle" else 0.0)
                 speeds = torch.as_tensor(actions.speeds)
                 vel = torch.stack([speeds * torch.cos(heading), speeds * torch.sin(heading)], dim=1)[None]
                 rewards = step_lookahead_reward(s, h, vel, world.time_step)[0]
-                for a in range(0, len(actions), 2):
+                for a in range(0, len(actions), 3):
                     trial = World(config)
                     trial.reset(scene)
                     for command in history:
@@ -491,7 +494,8 @@ def test_step_lookahead_reward_is_the_simulators(kinematics="holonomic"):
                         checked[truth] += 1
                     elif truth < 0:
                         checked["discomfort"] += 1
-            command = policy.act(observation)
+            policy.act(observation)  # the policy's own scoring runs too (its env lookahead steps a world copy)
+            command = driver.act(observation)
             history.append(command)
             result = world.step(command)
             if result.done:
