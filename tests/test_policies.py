@@ -41,7 +41,7 @@ def test_the_setting_reaches_only_the_policies_that_take_it():
 def test_an_undeclared_option_is_refused_naming_the_policies_that_take_it():
     with pytest.raises(ConfigError, match=r"--safety-space applies to the orca policies only, not 'solo'"):
         policy_options("solo", {"safety_space": 0.1})
-    with pytest.raises(ConfigError, match="--lookahead applies to the cadrl, lstm-rl, sarl policies only"):
+    with pytest.raises(ConfigError, match="--lookahead applies to the cadrl, crowdnav-rl, lstm-rl, sarl policies only"):
         policy_options("orca", {"lookahead": "cv"})
 
 
