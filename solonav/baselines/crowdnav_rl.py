@@ -251,12 +251,14 @@ def shipped_weights(kind: str, visible: bool = False) -> Path:
 
 
 def value_network_policy(weights: str | Path | None = None, epsilon: float = 0.0, seed: int = 0,
-                         lookahead: str = "cv", kind: str | None = None) -> ValueNetworkPolicy:
-    """A :class:`ValueNetworkPolicy` on the network saved at ``weights`` (default: the shipped ``kind``)."""
+                         lookahead: str = "cv", kind: str | None = None, visible: bool = False
+                         ) -> ValueNetworkPolicy:
+    """A :class:`ValueNetworkPolicy` on the network saved at ``weights`` (default: the shipped ``kind`` for a robot
+    the humans see or not, :func:`shipped_weights`)."""
     if weights is None:
         if kind is None:
             raise ConfigError("value_network_policy needs weights or a kind (cadrl, lstm_rl, sarl)")
-        weights = shipped_weights(kind)
+        weights = shipped_weights(kind, visible)
     net = load_value_net(weights)
     if kind is not None and getattr(net, "kind", kind) != kind:
         raise ConfigError(f"{weights} holds a {net.kind} network, not {kind}")
@@ -266,16 +268,16 @@ def value_network_policy(weights: str | Path | None = None, epsilon: float = 0.0
 def sarl_policy(lookahead: str = "cv", weights: str | Path | None = None, visible: bool = False
                 ) -> ValueNetworkPolicy:
     """The shipped SARL for a robot the humans see or not (:func:`shipped_weights`; for ``solonav.policies``)."""
-    return value_network_policy(weights or shipped_weights("sarl", visible), lookahead=lookahead, kind="sarl")
+    return value_network_policy(weights, lookahead=lookahead, kind="sarl", visible=visible)
 
 
 def lstm_rl_policy(lookahead: str = "cv", weights: str | Path | None = None, visible: bool = False
                    ) -> ValueNetworkPolicy:
     """The shipped LSTM-RL for a robot the humans see or not (:func:`shipped_weights`; for ``solonav.policies``)."""
-    return value_network_policy(weights or shipped_weights("lstm_rl", visible), lookahead=lookahead, kind="lstm_rl")
+    return value_network_policy(weights, lookahead=lookahead, kind="lstm_rl", visible=visible)
 
 
 def cadrl_policy(lookahead: str = "cv", weights: str | Path | None = None, visible: bool = False
                  ) -> ValueNetworkPolicy:
     """The shipped CADRL for a robot the humans see or not (:func:`shipped_weights`; for ``solonav.policies``)."""
-    return value_network_policy(weights or shipped_weights("cadrl", visible), lookahead=lookahead, kind="cadrl")
+    return value_network_policy(weights, lookahead=lookahead, kind="cadrl", visible=visible)

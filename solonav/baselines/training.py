@@ -105,10 +105,10 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     have one human (CrowdNav's ``multiagent_training = False``), the others CrowdNav's five; the robot is
     holonomic and invisible to the humans (CrowdNav's ``env.config``), or with ``visible`` seen by them in IL, RL
     and validation alike, with the ORCA demonstrator's safety space 0 (CrowdNav's ``train.py``). The saved weights
-    are RL's best on validation (success
-    rate, then time, every ``rl.evaluation_interval`` episodes), the record says which. ``command``, the command
-    line that ran this (``solonav baselines train ...``), is kept in the record. ``parallel`` says how the work
-    is spread (:class:`Parallel`; the default is CrowdNav's loop, one episode at a time).
+    are RL's best on validation (success rate, then time, every ``rl.evaluation_interval`` episodes), the record
+    says which. ``command``, the command line that ran this (``solonav baselines train ...``), is kept in the
+    record. ``parallel`` says how the work is spread (:class:`Parallel`; the default is CrowdNav's loop, one
+    episode at a time).
     """
     say = log or (lambda message: None)
     torch.manual_seed(seed)
