@@ -30,12 +30,13 @@ POLICIES.register("orca", "solonav.baselines.orca:ORCARobot", options={"safety_s
 POLICIES.register("straight", "solonav.baselines.straight:StraightToGoal", description="straight at the goal")
 POLICIES.register("social-force", "solonav.baselines.social_force_robot:SocialForceRobot",
                   description="a social-force robot among the people")
-_SOLO_OPTIONS = {"model": "model", "safety": "safety"}
+_SOLO_OPTIONS = {"model": "model", "safety": "safety", "objective": "objective"}
 POLICIES.register("solo", "solonav.planning.local_planner:solo_policy", options=_SOLO_OPTIONS,
                   description="SoLo T-DIRL: the shipped T-MEDIRL reward model, or --model")
 POLICIES.register("solo-dirl", "solonav.planning.local_planner:solo_dirl_policy", options=_SOLO_OPTIONS,
                   description="SoLo DIRL: the shipped MEDIRL reward model, or --model")
-POLICIES.register("solo-handset", "solonav.planning.handset:handset_policy", options={"safety": "safety"},
+POLICIES.register("solo-handset", "solonav.planning.handset:handset_policy",
+                  options={"safety": "safety", "objective": "objective"},
                   description="the SoLo planner on a hand-set linear cost of the T-DIRL model's layers")
 POLICIES.register("crowdnav-rl", "solonav.baselines.crowdnav_rl:value_network_policy",
                   options=_VALUE_OPTIONS, required=("model",),

@@ -24,10 +24,13 @@ def _policy_options(args: argparse.Namespace) -> dict:
     if model is not None and not Path(model).is_file():
         raise ConfigError(f"--model: no such file {model!r}")
     given = {"lookahead": getattr(args, "lookahead", None), "safety_space": getattr(args, "safety_space", None),
-             "model": model, "safety": False if getattr(args, "no_safety", False) else None}
+             "model": model, "safety": False if getattr(args, "no_safety", False) else None,
+             "objective": getattr(args, "objective", None)}
     return policy_options(args.policy, given, setting={"visible": bool(getattr(args, "visible", False))})
 
 
+PLANNER_OBJECTIVES = ("exit", "horizon", "space_time")
+"""--objective's choices: solonav.planning.local_planner.OBJECTIVES, here without importing the planner (torch)."""
 MAX_EPISODES = 100_000  # every episode's result stays in memory until the summary
 
 
@@ -73,6 +76,9 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
                         "(the oracle and the simulator's own step reward: CrowdNav's query_env exactly)")
     p.add_argument("--no-safety", action="store_true",
                    help="solo policies: switch the safety check off (what the learned reward does on its own)")
+    p.add_argument("--objective", choices=PLANNER_OBJECTIVES, default=None,
+                   help="solo policies: the planning objective (default exit; space_time plans through the people's "
+                        "predicted positions, docs/planning.md)")
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -95,6 +101,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         summary["safety_space"] = args.safety_space
     if args.no_safety:
         summary["safety"] = False
+    if args.objective is not None:
+        summary["objective"] = args.objective
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

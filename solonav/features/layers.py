@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -51,6 +51,17 @@ class FeatureInput:
         if grid not in cache:
             cache[grid] = grid.cell_centers_world(self.pose).reshape(-1, 2)
         return cache[grid]
+
+    def advanced(self, seconds: float) -> FeatureInput:
+        """These inputs with every person moved ``seconds`` ahead at their tracked velocity (constant velocity);
+        the robot's pose, scan and waypoints stay. Refused when the inputs carry learned predictions, whose time
+        steps this input does not know."""
+        if self.predictions is not None:
+            raise ConfigError("advanced: the inputs carry learned predictions; only constant-velocity inputs can be "
+                              "moved ahead in time")
+        moved = replace(self, people=self.people + self.people_velocities * float(seconds))
+        moved.__dict__["_centers"] = self.__dict__.setdefault("_centers", {})  # same pose: the same cell centres
+        return moved
 
     def __post_init__(self) -> None:
         self.robot_heading = check_finite("robot_heading", self.robot_heading)

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from solonav.features.stack import FeatureSpec
-from solonav.planning.local_planner import DEFAULT_MODELS, LocalPlannerConfig, SoloPlanner, with_safety
+from solonav.planning.local_planner import DEFAULT_MODELS, LocalPlannerConfig, SoloPlanner, with_options
 from solonav.utils.validation import ConfigError
 
 SPEC_RECORD = Path(DEFAULT_MODELS["solo"]).with_suffix(".json")
@@ -92,14 +92,15 @@ class LinearCost:
 
 
 def handset_policy(weights: Sequence[float] | Mapping[str, float] | None = None, safety: bool = True,
-                   config: LocalPlannerConfig | None = None) -> SoloPlanner:
+                   config: LocalPlannerConfig | None = None, objective: str | None = None) -> SoloPlanner:
     """The ``solo-handset`` policy: the SoLo planner on :class:`LinearCost` (``DEFAULT_WEIGHTS`` unless given).
 
-    ``safety=False`` switches the safety check off (``--no-safety``), as for the solo policies.
+    ``safety=False`` switches the safety check off (``--no-safety``) and ``objective`` picks the planning objective
+    (``--objective``), as for the solo policies.
     """
     spec = handset_spec()
     cost = LinearCost(DEFAULT_WEIGHTS if weights is None else weights, spec.channels)
-    return SoloPlanner(None, spec, with_safety(config, safety), name="solo-handset", reward_fn=cost)
+    return SoloPlanner(None, spec, with_options(config, safety, objective), name="solo-handset", reward_fn=cost)
 
 
 __all__ = ["DEFAULT_WEIGHTS", "SPEC_RECORD", "LinearCost", "handset_policy", "handset_spec"]

@@ -18,7 +18,7 @@ from solonav.features import FeatureInput, FeatureStack, SocialDistanceLayer, in
 from solonav.features.stack import FeatureSpec
 from solonav.irl.model import load_reward_model
 from solonav.irl.reward_net import NumpyRewardFunction, RewardNet
-from solonav.mdp.planning import GridPlan, plan_on_grid, plan_to_exit
+from solonav.mdp.planning import GridPlan, plan_in_space_time, plan_on_grid, plan_to_exit
 from solonav.planning.controller import Controller, ControllerConfig
 from solonav.planning.safety import SafetyConfig, safe_command
 from solonav.sim.world import EpisodeInfo, Observation
@@ -28,21 +28,27 @@ MODELS = Path(__file__).resolve().parents[1] / "data" / "models"
 DEFAULT_MODELS = {"solo": MODELS / "solo_tdirl.pt", "solo-dirl": MODELS / "solo_dirl.pt"}
 
 
+OBJECTIVES = ("exit", "horizon", "space_time")
+
+
 @dataclass(frozen=True)
 class LocalPlannerConfig:
     frame: str = "waypoint"  # the grid faces the next waypoint ("waypoint") or the robot's heading ("heading")
     lookahead: float = 2.0  # m: the local target is the path cell this far ahead (in whole cells), or its end
     goal_tolerance: float | None = None  # within this of the goal, steer at the goal itself (default: one cell)
-    objective: str = "exit"  # "exit": cheapest path to the grid's far edge (or the goal's cell); "horizon": old
-    step_cost: float = 0.5  # "exit": each move's cost, in reward standard deviations (docs/planning.md)
+    objective: str = "exit"  # "exit": cheapest path to the grid's far edge (or the goal's cell); "horizon": old;
+    # "space_time": the exit objective through the scene as predicted ahead, one slice per cell's travel time
+    step_cost: float = 0.5  # "exit"/"space_time": each step's cost, in reward standard deviations (docs/planning.md)
+    time_horizon: float = 4.0  # s: "space_time" plans this far ahead in time (slices of one cell at v_pref each)
     use_tracker: bool = True
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
     def __post_init__(self) -> None:
         check_in("planner.frame", self.frame, ("waypoint", "heading"))
-        check_in("planner.objective", self.objective, ("exit", "horizon"))
+        check_in("planner.objective", self.objective, OBJECTIVES)
         check_positive("planner.step_cost", self.step_cost)
+        check_positive("planner.time_horizon", self.time_horizon)
         check_positive("planner.lookahead", self.lookahead)
 
 
@@ -110,6 +116,9 @@ class SoloPlanner:
         if net is not None and net.config.in_channels != len(spec.channels):
             raise ConfigError(f"the {name} model's reward network takes {net.config.in_channels} channels but its "
                               f"feature spec has {len(spec.channels)}: {list(spec.channels)}")
+        if self.config.objective == "space_time" and predictor is not None:
+            raise ConfigError(f"the {name} planner's objective 'space_time' moves people ahead at constant velocity; "
+                              "it cannot take a learned trajectory predictor (learned_prediction) yet")
         self.stack = FeatureStack.from_spec(spec)  # the model's own layers and parameters, by name
         self.grid = self.stack.grid
         self.lookahead_cells = max(1, round(self.config.lookahead / self.grid.resolution))  # 2 at 1 m, 20 at 0.1 m
@@ -170,15 +179,12 @@ class SoloPlanner:
             predictions = self.predictor.predict_tracks(observation.time, tracks)
         inputs = inputs_from_observation(observation, waypoints, yaw=yaw, predictions=predictions,
                                          use_tracker=self.config.use_tracker)
-        features = self.stack.compute(inputs)
-        reward = self.reward_fn(features)
-        plan = self._plan(reward, inputs.pose, waypoints[0])
-        cells = np.array(plan.path)
-        k = min(self.lookahead_cells, len(cells) - 1)
-        target = inputs.pose.to_world(self.grid.cell_to_local(cells[k]))
+        features, reward, plan = self.plan(inputs, waypoints[0], robot.v_pref)
+        target = inputs.pose.to_world(self.grid.cell_to_local(self.target_cell(plan.path)))
         tolerance = self.config.goal_tolerance or self.grid.resolution
         goal_distance = float(np.hypot(*(robot.goal - robot.position)))
-        if goal_distance <= tolerance or (len(waypoints) == 1 and goal_distance <= 1.5 * tolerance and k > 0):
+        near = len(waypoints) == 1 and goal_distance <= 1.5 * tolerance and len(plan.path) > 1
+        if goal_distance <= tolerance or near:
             target = robot.goal
         command = self.controller.command(robot, target, self.info.robot, self.info.time_step)
         report = safe_command(command, observation, self.info.time_step, self.config.safety,
@@ -192,12 +198,32 @@ class SoloPlanner:
         """This episode's figures that only the policy knows: steps and safety-check overrides so far."""
         return {"policy_steps": self.steps, "safety_overrides": self.safety_overrides}
 
-    def _plan(self, reward: np.ndarray, pose, waypoint: np.ndarray) -> GridPlan:
-        """The cell path on this step's reward map, by the configured objective (docs/planning.md)."""
+    def plan(self, inputs: FeatureInput, waypoint: np.ndarray, speed: float
+              ) -> tuple[np.ndarray, np.ndarray, GridPlan]:
+        """This step's features and reward (the present's) and the cell path, by the configured objective
+        (docs/planning.md)."""
+        features = self.stack.compute(inputs)
+        reward = self.reward_fn(features)
         if self.config.objective == "horizon":
-            return plan_on_grid(reward, self.grid.robot_cell)
-        exits, rest = self._exits(pose, waypoint)
-        return plan_to_exit(reward, self.grid.robot_cell, exits, step_cost=self.config.step_cost, exit_cost=rest)
+            return features, reward, plan_on_grid(reward, self.grid.robot_cell)
+        exits, rest = self._exits(inputs.pose, waypoint)
+        if self.config.objective == "exit":
+            plan = plan_to_exit(reward, self.grid.robot_cell, exits, step_cost=self.config.step_cost, exit_cost=rest)
+            return features, reward, plan
+        step_time = self.grid.resolution / max(speed, 1e-6)  # one cell's travel at the robot's preferred speed
+        slices = max(1, round(self.config.time_horizon / step_time))
+        rewards = np.stack([reward] + [self.reward_fn(self.stack.compute(inputs.advanced(k * step_time)))
+                                       for k in range(1, slices + 1)])
+        plan = plan_in_space_time(rewards, self.grid.robot_cell, exits, step_cost=self.config.step_cost,
+                                  exit_cost=rest)
+        return features, reward, plan
+
+    def target_cell(self, path: list[tuple[int, int]]) -> tuple[int, int]:
+        """The path cell to steer at: ``lookahead`` ahead (or the path's end); a space-time plan that waits first
+        steers at the robot's own cell, i.e. holds."""
+        if len(path) > 1 and path[1] == path[0]:
+            return path[0]
+        return path[min(self.lookahead_cells, len(path) - 1)]
 
     def _exits(self, pose, waypoint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The exit cells (the waypoint's cell if it is on the grid, else the far edge, and the sides when the grid
@@ -223,32 +249,37 @@ class SoloPlanner:
         return SocialDistanceLayer().social_distances(inputs)
 
 
-def with_safety(config: LocalPlannerConfig | None, safety: bool) -> LocalPlannerConfig:
-    """``config`` (default: the defaults) with the safety check on or off (``--no-safety``)."""
+def with_options(config: LocalPlannerConfig | None, safety: bool = True,
+                 objective: str | None = None) -> LocalPlannerConfig:
+    """``config`` (default: the defaults) with the safety check on or off (``--no-safety``) and, when given, the
+    planning objective (``--objective``)."""
     config = config or LocalPlannerConfig()
-    if safety == config.safety.enabled:
-        return config
-    return replace(config, safety=replace(config.safety, enabled=safety))
+    if safety != config.safety.enabled:
+        config = replace(config, safety=replace(config.safety, enabled=safety))
+    if objective is not None and objective != config.objective:
+        config = replace(config, objective=objective)
+    return config
 
 
 def solo_policy(model: str | Path | None = None, *, learned_prediction: bool = False, safety: bool = True,
-                config: LocalPlannerConfig | None = None, **kwargs) -> SoloPlanner:
+                objective: str | None = None, config: LocalPlannerConfig | None = None, **kwargs) -> SoloPlanner:
     """The ``solo`` policy: SoLo T-DIRL, the shipped T-MEDIRL model unless ``model`` is given.
 
     ``learned_prediction`` feeds the predicted-trajectory layer with the shipped trajectory predictor instead of
     constant velocity (the shipped reward models were trained with constant-velocity features); ``safety=False``
-    switches the safety check off (``--no-safety``), to measure what the learned reward does on its own.
+    switches the safety check off (``--no-safety``), to measure what the learned reward does on its own;
+    ``objective`` picks the planning objective (``--objective``, docs/planning.md).
     """
     if learned_prediction:
         kwargs["predictor"] = TrackPredictor()
-    return SoloPlanner.from_file(model, name="solo", config=with_safety(config, safety), **kwargs)
+    return SoloPlanner.from_file(model, name="solo", config=with_options(config, safety, objective), **kwargs)
 
 
-def solo_dirl_policy(model: str | Path | None = None, *, safety: bool = True,
+def solo_dirl_policy(model: str | Path | None = None, *, safety: bool = True, objective: str | None = None,
                      config: LocalPlannerConfig | None = None, **kwargs) -> SoloPlanner:
     """The ``solo-dirl`` policy: SoLo DIRL, the shipped MEDIRL model unless ``model`` is given."""
-    return SoloPlanner.from_file(model, name="solo-dirl", config=with_safety(config, safety), **kwargs)
+    return SoloPlanner.from_file(model, name="solo-dirl", config=with_options(config, safety, objective), **kwargs)
 
 
 __all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "TrackPredictor", "solo_dirl_policy",
-           "solo_policy", "with_safety"]
+           "solo_policy", "with_options"]
