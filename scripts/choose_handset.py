@@ -36,15 +36,18 @@ GRID = {  # the values each searched weight takes, in search order
 KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "invasion_rate", "safety_override_rate")
 
 
-def evaluate(weights: dict[str, float], episodes: int, workers: int, visible: bool = True) -> dict[str, dict]:
-    """The aggregate figures of one candidate on the validation cases, with the safety check ("on") and without."""
+def evaluate(weights: dict[str, float], episodes: int, workers: int, visible: bool = True,
+             objective: str | None = None) -> dict[str, dict]:
+    """The aggregate figures of one candidate on the validation cases, with the safety check ("on") and without,
+    under the planner's default objective or ``objective``."""
     channels = handset_spec().channels
     w = tuple(weights[c] for c in channels)
     specs = [EpisodeSpec("circle_crossing", "val", i) for i in range(episodes)]
     config = WorldConfig(robot=RobotConfig(visible=visible))
     figures = {}
     for label, safety in (("on", True), ("off", False)):
-        results = run_episodes(functools.partial(handset_policy, w, safety), specs, config, workers=workers)
+        policy = functools.partial(handset_policy, w, safety, objective=objective)
+        results = run_episodes(policy, specs, config, workers=workers)
         summary = aggregate([r.metrics for r in results])
         figures[label] = {k: summary[k] for k in KEYS}
     return figures
@@ -103,11 +106,13 @@ def main() -> None:
     p.add_argument("--weights", default=None, help="no search: evaluate these weights (JSON, by channel; the rest "
                    "from the search's start)")
     p.add_argument("--invisible", action="store_true", help="with --weights: the robot invisible to the people")
+    p.add_argument("--objective", default=None, choices=("exit", "horizon", "space_time"),
+                   help="with --weights: the planning objective (default: the planner's, exit)")
     args = p.parse_args()
     if args.weights is not None:
         weights = {**START, **json.loads(args.weights)}
-        print(_line(weights, evaluate(weights, args.episodes, args.workers, visible=not args.invisible)),
-              "invisible" if args.invisible else "visible")
+        figures = evaluate(weights, args.episodes, args.workers, visible=not args.invisible, objective=args.objective)
+        print(_line(weights, figures), "invisible" if args.invisible else "visible", args.objective or "exit")
         return
     best, candidates = search(args.episodes, args.workers, args.passes)
     chosen = next(c for c in candidates if c["weights"] == best)
