@@ -40,6 +40,7 @@ class LocalPlannerConfig:
     # "space_time": the exit objective through the scene as predicted ahead, one slice per cell's travel time
     step_cost: float = 0.5  # "exit"/"space_time": each step's cost, in reward standard deviations (docs/planning.md)
     time_horizon: float = 4.0  # s: "space_time" plans this far ahead in time (slices of one cell at v_pref each)
+    diagonals: bool = False  # "exit"/"space_time": diagonal moves too (a space-time model learned with them)
     use_tracker: bool = True
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
@@ -208,14 +209,15 @@ class SoloPlanner:
             return features, reward, plan_on_grid(reward, self.grid.robot_cell)
         exits, rest = self._exits(inputs.pose, waypoint)
         if self.config.objective == "exit":
-            plan = plan_to_exit(reward, self.grid.robot_cell, exits, step_cost=self.config.step_cost, exit_cost=rest)
+            plan = plan_to_exit(reward, self.grid.robot_cell, exits, step_cost=self.config.step_cost, exit_cost=rest,
+                                diagonals=self.config.diagonals)
             return features, reward, plan
         step_time = self.grid.resolution / max(speed, 1e-6)  # one cell's travel at the robot's preferred speed
         slices = max(1, round(self.config.time_horizon / step_time))
         rewards = np.stack([reward] + [self.reward_fn(self.stack.compute(inputs.advanced(k * step_time)))
                                        for k in range(1, slices + 1)])
         plan = plan_in_space_time(rewards, self.grid.robot_cell, exits, step_cost=self.config.step_cost,
-                                  exit_cost=rest)
+                                  exit_cost=rest, diagonals=self.config.diagonals)
         return features, reward, plan
 
     def target_cell(self, path: list[tuple[int, int]]) -> tuple[int, int]:
