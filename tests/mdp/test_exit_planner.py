@@ -33,16 +33,20 @@ def path_cost(cost, path, step, rest) -> float:
     return cost[path[0]] + sum(step + cost[c] for c in path[1:]) + step + rest[path[-1]]
 
 
+def random_exits(rng: np.random.Generator, h: int, w: int):
+    """A random exit problem on an h x w grid: exits (at least one), start cell, step cost, exit costs."""
+    exits = rng.random((h, w)) < 0.3
+    exits[rng.integers(h), rng.integers(w)] = True
+    start = (int(rng.integers(h)), int(rng.integers(w)))
+    return exits, start, float(rng.choice([0.1, 0.5, 2.0])), rng.random((h, w)) * 2
+
+
 @pytest.mark.parametrize("seed", range(40))
 def test_exit_plan_is_the_cheapest_path_and_ends_at_an_exit(seed):
     rng = np.random.default_rng(seed)
     h, w = (int(n) for n in rng.integers(2, 4, size=2))
     reward = rng.normal(size=(h, w))
-    exits = rng.random((h, w)) < 0.3
-    exits[rng.integers(h), rng.integers(w)] = True
-    start = (int(rng.integers(h)), int(rng.integers(w)))
-    step = float(rng.choice([0.1, 0.5, 2.0]))
-    rest = rng.random((h, w)) * 2
+    exits, start, step, rest = random_exits(rng, h, w)
     plan = plan_to_exit(reward, start, exits, step_cost=step, exit_cost=rest)
     cost = reward_to_cost(reward)
     expected = brute_force(cost, start, exits, step, rest)

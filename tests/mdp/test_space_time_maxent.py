@@ -3,8 +3,6 @@ sequence, the time-free solver on a constant stack, and finite differences."""
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 import torch
@@ -17,16 +15,12 @@ from solonav.mdp.space_time import (
     timed_path_returns,
 )
 from solonav.utils.validation import ConfigError
+from tests.mdp.test_solvers import enumerate_paths as enumerate_action_paths
 
 
 def enumerate_paths(mdp: GridMDP, start: int, moves: int):
     """Every action sequence of ``moves`` actions from ``start``, as its state path (a move off the grid stays)."""
-    succ = mdp.successors()
-    for actions in itertools.product(range(mdp.n_actions), repeat=moves):
-        path = [start]
-        for a in actions:
-            path.append(int(succ[path[-1], a]))
-        yield path
+    return (path for _, path in enumerate_action_paths(mdp, start, moves))
 
 
 def brute_force(mdp: GridMDP, reward: np.ndarray, start: int, moves: int) -> tuple[float, np.ndarray]:

@@ -11,6 +11,7 @@ import pytest
 from solonav.mdp.planning import plan_in_space_time, plan_to_exit, reward_to_cost
 from solonav.utils.validation import ConfigError
 from tests.mdp.test_exit_planner import brute_force as last_slice_brute_force
+from tests.mdp.test_exit_planner import random_exits
 
 STEPS = ((-1, 0), (1, 0), (0, -1), (0, 1), (0, 0))  # four moves and a wait
 
@@ -51,11 +52,7 @@ def test_space_time_plan_is_the_cheapest_way_through_the_slices(seed):
     slices = int(rng.integers(1, 5))
     h, w = (int(n) for n in rng.integers(2, 4, size=2))
     rewards = rng.normal(size=(slices, h, w))
-    exits = rng.random((h, w)) < 0.3
-    exits[rng.integers(h), rng.integers(w)] = True
-    start = (int(rng.integers(h)), int(rng.integers(w)))
-    step = float(rng.choice([0.1, 0.5, 2.0]))
-    rest = rng.random((h, w)) * 2
+    exits, start, step, rest = random_exits(rng, h, w)
     plan = plan_in_space_time(rewards, start, exits, step_cost=step, exit_cost=rest)
     cost = reward_to_cost(rewards)
     expected = brute_force(cost, start, exits, step, rest)
