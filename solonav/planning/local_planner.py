@@ -1,9 +1,10 @@
-"""The SoLo local planner: features -> learned reward -> value iteration -> cell path -> local target -> PID.
+"""The SoLo local planner: features -> learned reward -> grid MDP -> cell path -> local target -> PID.
 
 Every control step it places the local grid at the robot (facing the next waypoint, or the robot's heading),
 computes the feature layers from the robot's LiDAR scan, people tracks and local waypoints, evaluates the
-reward network on every cell, solves the grid MDP (finite-horizon value iteration, horizon H + W), follows the
-greedy cell path, and steers toward a point on it with the PID controller; the safety check has the last word.
+reward network on every cell, solves the grid MDP by the configured objective (the cheapest path to the grid's
+exit by default; through the predicted scene in time with ``objective="space_time"``; docs/planning.md), and steers
+toward a point on the path with the PID controller; the safety check has the last word.
 """
 
 from __future__ import annotations
