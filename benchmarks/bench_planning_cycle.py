@@ -3,7 +3,9 @@
 1. Planning cycle (single core): all feature layers from a 360-beam scan and 20 tracked people, the reward
    network's forward pass, finite-horizon value iteration and the cell path; median latency on 3 x 3 (1 m),
    31 x 31 (0.1 m) and 64 x 64 (0.05 m) grids. Targets: < 0.5 ms at 3 x 3, < 10 ms at 64 x 64. Reference in
-   the same run: the same cycle through torch (reward net in torch, the batched successor-table solver).
+   the same run: the same cycle through torch (reward net in torch, the batched successor-table solver). Also the
+   exit objective's cycle (the planner's default) and the space-time objective's (features and reward for every
+   slice of 4 s ahead, one slice per cell at 1 m/s), with its ratio to the exit cycle.
 2. Training throughput: soft value iteration + expected SVF on 32 x 32 maps, batch 64 (maps per second),
    against the same computation with a dense S x A x S transition tensor.
 
@@ -28,10 +30,11 @@ import torch  # noqa: E402
 from solonav.features import FeatureStack, LocalGrid, inputs_from_observation  # noqa: E402
 from solonav.irl.reward_net import NumpyRewardFunction, RewardNet  # noqa: E402
 from solonav.mdp import GridMDP, best_path, expected_svf, hard_value_iteration, soft_value_iteration  # noqa: E402
-from solonav.mdp.planning import plan_on_grid, plan_to_exit  # noqa: E402
+from solonav.mdp.planning import plan_in_space_time, plan_on_grid, plan_to_exit  # noqa: E402
 from solonav.sim import ActionXY, TrackerConfig, World, WorldConfig, make_scene  # noqa: E402
 
 GRIDS = ((3, 1.0), (31, 0.1), (64, 0.05))
+SPACE_TIME_HORIZON = 4.0  # s: LocalPlannerConfig.time_horizon's default
 
 
 def crowded_observation():
@@ -78,14 +81,24 @@ def measure_grid(size: int, res: float, net: RewardNet, obs, repeats: int) -> di
         phi = stack.compute(inputs_from_observation(obs))
         return plan_to_exit(fast_net(phi), grid.robot_cell, exits).path
 
+    slices = round(SPACE_TIME_HORIZON / res)  # one slice per cell's travel at 1 m/s
+
+    def space_time_cycle() -> list:
+        inputs = inputs_from_observation(obs)
+        rewards = np.stack([fast_net(phi) for phi in stack.compute_ahead(inputs, [k * res for k in range(slices + 1)])])
+        return plan_in_space_time(rewards, grid.robot_cell, exits).path
+
     assert [r * size + c for r, c in fast()] == reference(), "fast and reference planners disagree"
     assert exit_cycle()[-1][0] == 0, "the exit plan does not reach the far edge"
     features_ms = median_ms(lambda: stack.compute(inputs_from_observation(obs)), repeats)
     cycle_ms = median_ms(fast, repeats)
     exit_ms = median_ms(exit_cycle, repeats)
     ref_ms = median_ms(reference, max(5, repeats // 4))
+    space_time_ms = median_ms(space_time_cycle, max(5, repeats // 20))
     return {"grid": f"{size}x{size}", "resolution_m": res, "features_ms": features_ms, "cycle_ms": cycle_ms,
-            "reference_cycle_ms": ref_ms, "speedup": ref_ms / cycle_ms, "exit_cycle_ms": exit_ms}
+            "reference_cycle_ms": ref_ms, "speedup": ref_ms / cycle_ms, "exit_cycle_ms": exit_ms,
+            "space_time_slices": slices + 1, "space_time_cycle_ms": space_time_ms,
+            "space_time_vs_exit": space_time_ms / exit_ms}
 
 
 def planning_cycle(repeats: int) -> list[dict]:
@@ -148,7 +161,9 @@ def main() -> None:
     for r in report["planning_cycle"]:
         print(f"  {r['grid']:>6} @ {r['resolution_m']:.2f} m: {r['cycle_ms']:7.3f} ms "
               f"(features {r['features_ms']:.3f} ms); torch reference {r['reference_cycle_ms']:.3f} ms "
-              f"-> {r['speedup']:.1f}x; with the exit objective (the planner's default) {r['exit_cycle_ms']:.3f} ms")
+              f"-> {r['speedup']:.1f}x; with the exit objective (the planner's default) {r['exit_cycle_ms']:.3f} ms; "
+              f"space-time objective ({r['space_time_slices']} slices) {r['space_time_cycle_ms']:.3f} ms, "
+              f"{r['space_time_vs_exit']:.1f}x the exit cycle")
     t = report["soft_vi_svf"]
     print(f"soft VI + SVF, {t['grid']}, batch {t['batch']}, horizon {t['horizon']}: {t['maps_per_s']:.0f} maps/s; "
           f"dense S x A x S reference {t['dense_maps_per_s']:.1f} maps/s -> {t['speedup_vs_dense']:.1f}x")

@@ -67,7 +67,7 @@ def timed_samples(dataset: DemoDataset, stack: FeatureStack, split: str, labels:
             inputs = FeatureInput(seg.pose, float(rec.robot_heading[seg.start]), rec.robot_goal[None],
                                   rec.scan_ranges[seg.start], rec.scan_angles, rec.scan_range_max,
                                   rec.human_pos[seg.start][near], rec.human_vel[seg.start][near])
-            features = np.stack([stack.compute(inputs.advanced(k * every * dt)) for k in range(len(states))])
+            features = stack.compute_ahead(inputs, [k * every * dt for k in range(len(states))])
             out.append((features, states, labels[key]))
     return out
 

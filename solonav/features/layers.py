@@ -112,6 +112,7 @@ class FeatureLayer:
 
     name: str = ""
     channels: tuple[str, ...] = ()
+    depends_on_people: bool = True  # False: the people's positions never change it (computed once per time stack)
 
     def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
@@ -147,6 +148,7 @@ class GoalDistanceLayer(FeatureLayer):
 
     name = "goal_distance"
     channels = ("goal_distance",)
+    depends_on_people = False
 
     def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
         if len(inputs.waypoints) == 0:
@@ -185,6 +187,7 @@ class ObstacleLayer(FeatureLayer):
 
     name = "obstacles"
     channels = ("free", "unknown", "occupied")
+    depends_on_people = False  # the scan's returns, people included, are what was sensed now
 
     def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
         free = np.zeros(grid.n_cells, dtype=bool)

@@ -12,7 +12,7 @@ that layer's defaults.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -170,6 +170,22 @@ class FeatureStack:
     def compute(self, inputs: FeatureInput) -> np.ndarray:
         out = np.concatenate([layer.compute(self.grid, inputs) for layer in self.layers], axis=0)
         if not np.all(np.isfinite(out)):  # a layer bug must never reach the reward network
+            raise FloatingPointError(f"non-finite feature values in {self.channels}")
+        return out
+
+    def compute_ahead(self, inputs: FeatureInput, seconds: Sequence[float]) -> np.ndarray:
+        """The features [K, C, H, W] of the scene as predicted ``seconds[k]`` ahead (people moved at constant
+        velocity, :meth:`FeatureInput.advanced`), what the space-time objective plans on: the same as
+        ``compute(inputs.advanced(t))`` for each t, with the layers that do not depend on the people computed once."""
+        parts = []
+        for layer in self.layers:
+            if layer.depends_on_people:
+                parts.append(np.stack([layer.compute(self.grid, inputs.advanced(t)) for t in seconds]))
+            else:
+                parts.append(np.broadcast_to(layer.compute(self.grid, inputs), (len(seconds), len(layer.channels),
+                                                                                 *self.grid.shape)))
+        out = np.concatenate(parts, axis=1)
+        if not np.all(np.isfinite(out)):
             raise FloatingPointError(f"non-finite feature values in {self.channels}")
         return out
 

@@ -215,8 +215,8 @@ class SoloPlanner:
             return features, reward, plan
         step_time = self.grid.resolution / max(speed, 1e-6)  # one cell's travel at the robot's preferred speed
         slices = max(1, round(self.config.time_horizon / step_time))
-        rewards = np.stack([reward] + [self.reward_fn(self.stack.compute(inputs.advanced(k * step_time)))
-                                       for k in range(1, slices + 1)])
+        ahead = self.stack.compute_ahead(inputs, [k * step_time for k in range(1, slices + 1)])
+        rewards = np.stack([reward] + [self.reward_fn(phi) for phi in ahead])
         plan = plan_in_space_time(rewards, self.grid.robot_cell, exits, step_cost=self.config.step_cost,
                                   exit_cost=rest, diagonals=self.config.diagonals)
         return features, reward, plan

@@ -222,3 +222,22 @@ def test_importing_the_features_loads_only_light_modules():
                    "solonav.sim.geometry"}, sim
     assert "solonav.sim.sensors" in sim  # the layers do read the sensors' helpers, lightly
     assert {m for m in loaded if not m.startswith(("solonav.features", "solonav.sim", "solonav.utils"))} == set()
+
+
+def test_the_features_ahead_in_time_are_each_slices_own_and_a_new_layer_is_recomputed_per_slice(speed_layer):
+    """compute_ahead: the same as computing every slice from the inputs moved ahead; the goal and obstacle layers,
+    which the people's positions cannot change, once; a plug-in layer (depends_on_people by default) per slice."""
+    rng = np.random.default_rng(0)
+    angles = np.linspace(-np.pi, np.pi, 90, endpoint=False)
+    people = [[1.5, 0.5], [0.5, 1.5], [2.0, -1.0], [-0.5, 0.0]]  # on and around the grid
+    inputs = FeatureInput(GridPose(0.5, -0.2, 0.3), 0.1, np.array([[6.0, 1.0]]), scan_ranges=rng.uniform(0.5, 4, 90),
+                          scan_angles=angles, scan_range_max=5.0, people=people,
+                          people_velocities=rng.uniform(-1, 1, (4, 2)))
+    stack = FeatureStack(GRID5, [*default_layers(), speed_layer(radius=1.0)])
+    seconds = [0.0, 0.5, 1.0, 2.5]
+    ahead = stack.compute_ahead(inputs, seconds)
+    assert ahead.shape == (4, len(stack.channels), *GRID5.shape)
+    for k, t in enumerate(seconds):
+        np.testing.assert_array_equal(ahead[k], stack.compute(inputs.advanced(t)))
+    assert [layer.depends_on_people for layer in stack.layers] == [False, False, True, True, True]
+    assert not np.array_equal(ahead[0], ahead[-1])  # the people moved
