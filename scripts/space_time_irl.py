@@ -21,13 +21,13 @@ import torch
 
 from solonav.eval.metrics import aggregate
 from solonav.eval.runner import EpisodeSpec, run_episodes
-from solonav.features import FeatureInput, FeatureStack
+from solonav.features import FeatureStack
 from solonav.features.grid import grid_segments
 from solonav.features.stack import FeatureSpec
 from solonav.irl.medirl import ranking_loss
 from solonav.irl.model import load_reward_model, save_reward_model
 from solonav.irl.reward_net import RewardNet, RewardNetConfig
-from solonav.irl.samples import load_samples
+from solonav.irl.samples import load_samples, segment_inputs
 from solonav.mdp import GridMDP
 from solonav.mdp.space_time import timed_path_log_likelihoods, timed_path_returns
 from solonav.planning.local_planner import DEFAULT_MODELS, LocalPlannerConfig, solo_policy
@@ -63,11 +63,7 @@ def timed_samples(dataset: DemoDataset, stack: FeatureStack, split: str, labels:
             states = states[:keep]
             if len(states) < 2:
                 continue
-            near = np.linalg.norm(rec.human_pos[seg.start] - rec.robot_pos[seg.start], axis=1) <= 8.0
-            inputs = FeatureInput(seg.pose, float(rec.robot_heading[seg.start]), rec.robot_goal[None],
-                                  rec.scan_ranges[seg.start], rec.scan_angles, rec.scan_range_max,
-                                  rec.human_pos[seg.start][near], rec.human_vel[seg.start][near])
-            features = stack.compute_ahead(inputs, [k * every * dt for k in range(len(states))])
+            features = stack.compute_ahead(segment_inputs(rec, seg), [k * every * dt for k in range(len(states))])
             out.append((features, states, labels[key]))
     return out
 

@@ -168,10 +168,7 @@ class FeatureStack:
         return tuple(c for layer in self.layers for c in layer.channels)
 
     def compute(self, inputs: FeatureInput) -> np.ndarray:
-        out = np.concatenate([layer.compute(self.grid, inputs) for layer in self.layers], axis=0)
-        if not np.all(np.isfinite(out)):  # a layer bug must never reach the reward network
-            raise FloatingPointError(f"non-finite feature values in {self.channels}")
-        return out
+        return self._finite(np.concatenate([layer.compute(self.grid, inputs) for layer in self.layers], axis=0))
 
     def compute_ahead(self, inputs: FeatureInput, seconds: Sequence[float]) -> np.ndarray:
         """The features [K, C, H, W] of the scene as predicted ``seconds[k]`` ahead (people moved at constant
@@ -184,10 +181,13 @@ class FeatureStack:
             else:
                 parts.append(np.broadcast_to(layer.compute(self.grid, inputs), (len(seconds), len(layer.channels),
                                                                                  *self.grid.shape)))
-        out = np.concatenate(parts, axis=1)
-        if not np.all(np.isfinite(out)):
+        return self._finite(np.concatenate(parts, axis=1))
+
+    def _finite(self, features: np.ndarray) -> np.ndarray:
+        """``features``, refused if any value is not finite: a layer bug must never reach the reward network."""
+        if not np.all(np.isfinite(features)):
             raise FloatingPointError(f"non-finite feature values in {self.channels}")
-        return out
+        return features
 
 
 def default_layers() -> list[FeatureLayer]:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solonav.features import FeatureInput, FeatureStack, GridPose, LocalGrid
-from solonav.features.grid import grid_segments
+from solonav.features.grid import GridSegment, grid_segments
 from solonav.irl.svcr import SVCRConfig, segment_sudden_counts, sudden_by_frame, svcr
 from solonav.sim.recording import EpisodeRecord, RobotFreeReplays, replay_without_robot
 from solonav.utils.validation import ConfigError, check_in
@@ -99,6 +99,18 @@ def time_step(record: EpisodeRecord) -> float:
     return float(record.meta.get("world", {}).get("time_step", fallback))
 
 
+def segment_inputs(record: EpisodeRecord, segment: GridSegment, tracker_range: float | None = None) -> FeatureInput:
+    """What the robot sensed as it entered a grid segment: the scan, and the people within ``tracker_range``
+    (default: the recorded world's tracker range, else 8 m), at the segment's first frame, on the segment's pose."""
+    if tracker_range is None:
+        tracker_range = float(record.meta.get("world", {}).get("tracker", {}).get("range", 8.0))
+    t0 = segment.start
+    near = np.linalg.norm(record.human_pos[t0] - record.robot_pos[t0], axis=1) <= tracker_range
+    return FeatureInput(segment.pose, float(record.robot_heading[t0]), record.robot_goal[None],
+                        record.scan_ranges[t0], record.scan_angles, record.scan_range_max,
+                        record.human_pos[t0][near], record.human_vel[t0][near])
+
+
 LABELS = ("svcr", "robot_caused")  # per segment
 LABEL_CHOICES = (*LABELS, "operator")  # per demonstrator, from a split's segments
 
@@ -118,9 +130,6 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
     check_in("label", label, LABELS)
     grid = stack.grid
     svcr_config = svcr_config or SVCRConfig()
-    world = record.meta.get("world", {})
-    if tracker_range is None:
-        tracker_range = float(world.get("tracker", {}).get("range", 8.0))
     dt = time_step(record)
     sudden = sudden_by_frame(record.human_pos, record.human_vel, record.human_goal, dt, svcr_config)
     samples: list[DemoSample] = []
@@ -133,11 +142,7 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
         caused = counts - segment_sudden_counts(grid, segments, free_pos, free)
     for segment, count, rated in zip(segments, counts, caused, strict=True):
         t0, t_exit, pose = segment.start, segment.end, segment.pose
-        pos = record.robot_pos[t0]
-        near = np.linalg.norm(record.human_pos[t0] - pos, axis=1) <= tracker_range
-        inputs = FeatureInput(pose, float(record.robot_heading[t0]), record.robot_goal[None],
-                              record.scan_ranges[t0], record.scan_angles, record.scan_range_max,
-                              record.human_pos[t0][near], record.human_vel[t0][near])
+        inputs = segment_inputs(record, segment, tracker_range)
         path = cells_along(grid, pose, record.robot_pos[t0:t_exit + 1], diagonals)
         length = float(np.linalg.norm(np.diff(record.robot_pos[t0:t_exit + 1], axis=0), axis=1).sum())
         if len(path) >= min_cells:

@@ -89,8 +89,13 @@ def timed_path_returns(mdp: GridMDP, reward: torch.Tensor, paths: torch.Tensor, 
                        ) -> torch.Tensor:
     """sum_t reward[b, t, paths[b, t]] over each timed cell path [B, L] (-1 after its ``lengths[b]`` cells, one
     cell per step), differentiable in ``reward``. A step that no action makes is refused, naming sample and step."""
-    r, _, _ = _checked(mdp, reward, paths[:, 0].clamp(min=0), (lengths - 1).clamp(min=0))
     _step_counts(mdp, paths, lengths)
+    return _returns(mdp, reward, paths, lengths)
+
+
+def _returns(mdp: GridMDP, reward: torch.Tensor, paths: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+    """:func:`timed_path_returns` of paths whose steps are already checked."""
+    r, _, _ = _checked(mdp, reward, paths[:, 0].clamp(min=0), (lengths - 1).clamp(min=0))
     valid = torch.arange(paths.shape[1])[None] < lengths[:, None]
     k = min(paths.shape[1], r.shape[1])
     picked = r[:, :k].gather(2, paths[:, :k].clamp(min=0)[..., None])[..., 0]
@@ -103,9 +108,9 @@ def timed_path_log_likelihoods(mdp: GridMDP, reward: torch.Tensor, paths: torch.
     same start: the path's return, plus the log of how many action sequences make it (staying put on an edge cell
     is a stay or a move off the grid), minus log Z. Its negative mean is the space-time MEDIRL loss, whose gradient
     in the reward is the expected minus the demonstrated visitation of each (step, cell)."""
-    returns = timed_path_returns(mdp, reward, paths, lengths)
     ways = torch.log(_step_counts(mdp, paths, lengths).double()).sum(-1)
-    return returns + ways - space_time_log_partition(mdp, reward, paths[:, 0], lengths - 1)
+    log_z = space_time_log_partition(mdp, reward, paths[:, 0], lengths - 1)
+    return _returns(mdp, reward, paths, lengths) + ways - log_z
 
 
 __all__ = ["space_time_log_partition", "space_time_visitation", "timed_path_log_likelihoods", "timed_path_returns"]
