@@ -15,6 +15,7 @@ import argparse
 import functools
 import json
 import time
+from dataclasses import replace
 
 import numpy as np
 import torch
@@ -104,8 +105,10 @@ def scores(net: RewardNet, mdp: GridMDP, val: tuple) -> tuple[float, float]:
 
 def train(args: argparse.Namespace) -> None:
     torch.set_num_threads(1)
-    _, record = load_reward_model(DEFAULT_MODELS["solo"])  # the shipped model's grid and layers
+    _, record = load_reward_model(DEFAULT_MODELS["solo"])  # the shipped model's layers; its grid unless given
     spec = FeatureSpec.from_dict(record["feature_spec"])
+    if args.rows is not None:
+        spec = replace(spec, rows=args.rows, cols=args.rows, resolution=args.resolution)
     stack = FeatureStack.from_spec(spec)
     mdp = GridMDP(stack.grid.rows, stack.grid.cols, diagonals=True)
     dataset = DemoDataset.open(args.data)
@@ -146,7 +149,8 @@ def train(args: argparse.Namespace) -> None:
                "train_samples": len(train_s), "ranking_weight": args.ranking_weight, "steps": args.steps}
     save_reward_model(args.out, net, spec, metrics=metrics, command="python scripts/space_time_irl.py train "
                       f"--data {args.data} --out {args.out} --steps {args.steps} --ranking-weight "
-                      f"{args.ranking_weight} --lr {args.lr} --seed {args.seed}")
+                      f"{args.ranking_weight} --lr {args.lr} --seed {args.seed}"
+                      + (f" --rows {args.rows} --resolution {args.resolution}" if args.rows else ""))
     print(json.dumps({"out": args.out, **metrics}))
 
 
@@ -176,6 +180,8 @@ def main() -> None:
     t.add_argument("--ranking-weight", type=float, default=100.0, help="0: plain MEDIRL")
     t.add_argument("--lr", type=float, default=3e-3)
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--rows", type=int, default=None, help="a square grid of this many cells (default: shipped)")
+    t.add_argument("--resolution", type=float, default=1.0, help="its cell size (m), with --rows")
     e = sub.add_parser("eval")
     e.add_argument("--model", required=True)
     e.add_argument("--episodes", type=int, default=100)

@@ -36,6 +36,9 @@ def register(sub) -> None:
                    help="autograd: the ranking loss's true gradient reaches the weights (ours); broadcast_down / "
                         "broadcast_up: the authors' code, its value added as a constant to every cell's reward "
                         "gradient, lowering / raising every reward (for reproducing the paper's SoLo T-DIRL)")
+    p.add_argument("--space-time", action="store_true",
+                   help="learn on the time-expanded grid (timed paths through the scene as predicted ahead, waits "
+                        "and diagonal moves); the model tells the planner to plan in space-time (docs/irl.md)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--checkpoint-every", type=int, default=250)
     p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt after an interruption")
@@ -124,7 +127,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     config = TrainConfig(steps=args.steps, pairs_per_step=args.pairs, lr=args.lr, weight_decay=args.weight_decay,
                          ranking=not args.no_ranking, ranking_weight=args.ranking_weight, hidden=_hidden(args.hidden),
                          context=args.context, scene_bias=args.scene_bias, pairing=args.pairing, seed=args.seed,
-                         ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every)
+                         ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every,
+                         space_time=args.space_time)
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     result = train_on_dataset(args.data, _stack(args.rows, args.cols or args.rows, args.resolution), config,
                               args.out, label=args.label, command=command, resume=args.resume,

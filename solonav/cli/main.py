@@ -30,6 +30,7 @@ def _policy_options(args: argparse.Namespace) -> dict:
 
 
 PLANNER_OBJECTIVES = ("exit", "horizon", "space_time")
+SOLO_POLICIES = ("solo", "solo-dirl", "solo-handset")
 """--objective's choices: solonav.planning.local_planner.OBJECTIVES, here without importing the planner (torch)."""
 MAX_EPISODES = 100_000  # every episode's result stays in memory until the summary
 
@@ -77,8 +78,9 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--no-safety", action="store_true",
                    help="solo policies: switch the safety check off (what the learned reward does on its own)")
     p.add_argument("--objective", choices=PLANNER_OBJECTIVES, default=None,
-                   help="solo policies: the planning objective (default exit; space_time plans through the people's "
-                        "predicted positions, docs/planning.md)")
+                   help="solo policies: the planning objective (default: the model's, exit unless it was learned "
+                        "with --space-time; space_time plans through the people's predicted positions, "
+                        "docs/planning.md)")
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -101,8 +103,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
         summary["safety_space"] = args.safety_space
     if args.no_safety:
         summary["safety"] = False
-    if args.objective is not None:
-        summary["objective"] = args.objective
+    objective = args.objective
+    if objective is None and args.policy in SOLO_POLICIES:  # the one the model's record chose
+        objective = getattr(getattr(factory(), "config", None), "objective", None)
+    if objective is not None:
+        summary["objective"] = objective
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -32,6 +32,7 @@ class TrainConfig:
     eval_every: int = 100
     checkpoint_every: int = 250
     samples_per_step: int | None = None  # unlabelled MEDIRL only; None: 2 * pairs_per_step
+    space_time: bool = False  # timed samples on the time-expanded grid (solonav.irl.timed), for the space-time planner
 
     def __post_init__(self) -> None:
         for name in ("steps", "pairs_per_step", "eval_every", "checkpoint_every"):
@@ -47,6 +48,9 @@ class TrainConfig:
         check_in("train.ranking_gradient", self.ranking_gradient, RANKING_GRADIENTS)
         if self.pairing not in PAIRINGS:
             raise ConfigError(f"train.pairing must be one of {list(PAIRINGS)}, got {self.pairing!r}")
+        if self.space_time and self.ranking_gradient != "autograd":
+            raise ConfigError(f"train.ranking_gradient={self.ranking_gradient!r} is the authors' time-free update; "
+                              "train.space_time takes 'autograd' only")
         if not 0 < self.return_gamma <= 1:
             raise ConfigError(f"train.return_gamma must be in (0, 1], got {self.return_gamma!r}")
 
@@ -56,9 +60,12 @@ class TrainConfig:
         return self.samples_per_step or 2 * self.pairs_per_step
 
     def to_dict(self) -> dict:
-        """The settings as recorded (``samples_per_step`` only when set, so earlier records stay as they were)."""
+        """The settings as recorded (``samples_per_step`` and ``space_time`` only when set, so earlier records stay as
+        they were)."""
         d = asdict(self)
         d["hidden"] = list(self.hidden)
         if self.samples_per_step is None:
             del d["samples_per_step"]
+        if not self.space_time:
+            del d["space_time"]
         return d

@@ -19,6 +19,7 @@ from solonav.features.stack import FEATURE_VERSION, FeatureSpec, LayerSpec
 from solonav.irl.config import TrainConfig
 from solonav.irl.model import data_digest
 from solonav.irl.samples import PathSample, load_samples
+from solonav.irl.timed import timed_samples
 from solonav.irl.train import TrainResult, train
 from solonav.mdp import GridMDP
 from solonav.sim.recording import DemoDataset
@@ -31,18 +32,21 @@ def train_on_dataset(data: str | Path, stack, config: TrainConfig, out: str | Pa
                      warn: Callable[[str], None] | None = None) -> TrainResult:
     """Cut a dataset's train and val splits on ``stack`` (a :class:`~solonav.features.FeatureStack`), ranked by
     ``label``, and train on them; the model records the dataset, grid, features and label it was trained on.
-    ``warn`` hears every refused episode file; ``need_validation`` refuses a dataset without validation samples."""
+    ``warn`` hears every refused episode file; ``need_validation`` refuses a dataset without validation samples.
+    With ``config.space_time`` the samples are timed (:func:`solonav.irl.timed.timed_samples`)."""
     dataset = DemoDataset.open(data)
     label = label.replace("-", "_")
     samples = load_samples(dataset, stack, splits=("train", "val"), label=label)
+    if config.space_time:
+        samples = timed_samples(dataset, stack, samples)
     for problem in dataset.problems:
         if warn is not None:
             warn(f"skipped {problem}")
     if need_validation and not samples["val"]:
         raise ConfigError(f"{data} has no validation samples to score on")
     return train(samples["train"], samples["val"], stack.spec, config, out,
-                 data_digest=data_digest(dataset.digest(), stack.spec, label), command=command, resume=resume,
-                 progress=progress, tensorboard=tensorboard)
+                 data_digest=data_digest(dataset.digest(), stack.spec, label, config.space_time), command=command,
+                 resume=resume, progress=progress, tensorboard=tensorboard)
 
 
 def generic_spec(channels: int, rows: int, cols: int, resolution: float = 1.0) -> FeatureSpec:

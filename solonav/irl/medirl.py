@@ -26,7 +26,10 @@ from solonav.utils.validation import ConfigError, check_in
 
 @dataclass
 class SampleBatch:
-    """Samples as tensors: features [B, C, H, W], padded paths [B, L] (-1 after the end), lengths [B], svcr [B]."""
+    """Samples as tensors: features [B, C, H, W], padded paths [B, L] (-1 after the end), lengths [B], svcr [B].
+
+    Timed samples (:mod:`solonav.irl.timed`, features [K, C, H, W] for a path of K cells) give features
+    [B, L, C, H, W], each sample's last slice repeated past its path's end."""
 
     features: torch.Tensor
     paths: torch.Tensor
@@ -41,7 +44,12 @@ class SampleBatch:
         paths = np.full((len(samples), longest), -1, dtype=np.int64)
         for i, s in enumerate(samples):
             paths[i, : len(s.path)] = s.path
-        return SampleBatch(torch.from_numpy(np.stack([s.features for s in samples])), torch.from_numpy(paths),
+        if samples[0].features.ndim == 4:
+            features = np.stack([np.concatenate([s.features, np.repeat(s.features[-1:], longest - len(s.path), 0)])
+                                 for s in samples])
+        else:
+            features = np.stack([s.features for s in samples])
+        return SampleBatch(torch.from_numpy(features), torch.from_numpy(paths),
                            torch.tensor([len(s.path) for s in samples]), torch.tensor([s.svcr for s in samples]))
 
     def __len__(self) -> int:

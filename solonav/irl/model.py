@@ -25,22 +25,29 @@ MODEL_FORMAT = "solonav-reward-model"
 MODEL_VERSION = 1
 
 
-def data_digest(dataset_digest: str, spec: FeatureSpec, label: str = "svcr") -> str:
-    """What a model was trained on: the dataset, the grid and features it was cut on, and the label that ranked
-    its pairs (the default "svcr" adds nothing, so earlier models keep their digests)."""
+def data_digest(dataset_digest: str, spec: FeatureSpec, label: str = "svcr", space_time: bool = False) -> str:
+    """What a model was trained on: the dataset, the grid and features it was cut on, the label that ranked its
+    pairs and whether the cut was timed (the defaults add nothing, so earlier models keep their digests)."""
     labelled = "" if label == "svcr" else f"|label={label.replace('-', '_')}"
+    labelled += "|timed" if space_time else ""
     return hashlib.sha256(f"{dataset_digest}|{json.dumps(spec.to_dict(), sort_keys=True)}{labelled}".encode()
                           ).hexdigest()
 
 
 def save_reward_model(path: str | Path, net: RewardNet, spec: FeatureSpec, *, config: Any = None,
-                      metrics: dict | None = None, data_digest: str = "", command: str = "") -> None:
+                      metrics: dict | None = None, data_digest: str = "", command: str = "",
+                      planner: dict | None = None) -> None:
     """Weights and their record in one ``torch.save`` file (plain tensors and strings), plus ``<path>.json``.
-    ``config``: the training configuration (anything with ``to_dict()``, a :class:`~solonav.irl.config.TrainConfig`)."""
+    ``config``: the training configuration (anything with ``to_dict()``, a :class:`~solonav.irl.config.TrainConfig`);
+    ``planner``: the planner settings the reward was learned for (``LocalPlannerConfig`` fields, e.g. a space-time
+    model's objective and moves), which the planner takes unless told otherwise."""
     path = Path(path)
-    record = nan_to_null({"format": MODEL_FORMAT, "version": MODEL_VERSION, "reward_net": net.config.to_dict(),
-                          "feature_spec": spec.to_dict(), "train_config": config.to_dict() if config else None,
-                          "metrics": metrics or {}, "data_digest": data_digest, "command": command})
+    record = {"format": MODEL_FORMAT, "version": MODEL_VERSION, "reward_net": net.config.to_dict(),
+              "feature_spec": spec.to_dict(), "train_config": config.to_dict() if config else None,
+              "metrics": metrics or {}, "data_digest": data_digest, "command": command}
+    if planner:
+        record["planner"] = dict(planner)
+    record = nan_to_null(record)
     with atomic_path(path) as tmp:
         torch.save({"record_json": json.dumps(record, sort_keys=True), "state_dict": net.state_dict()}, tmp)
     atomic_write_text(path.with_suffix(".json"), json.dumps(record, indent=2, sort_keys=True, default=str))

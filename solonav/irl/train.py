@@ -33,6 +33,7 @@ from solonav.irl.medirl import (
 from solonav.irl.model import save_reward_model
 from solonav.irl.pairs import concordant_pairs, ranking_pair_index
 from solonav.irl.reward_net import RewardNet, RewardNetConfig
+from solonav.irl.timed import PLANNER, space_time_mdp, timed_log_likelihoods, timed_returns, timed_rewards
 from solonav.mdp import GridMDP
 from solonav.utils.validation import ConfigError
 
@@ -47,13 +48,29 @@ class TrainResult:
     log: list[dict] = field(default_factory=list)
 
 
+def _timed(batch: SampleBatch) -> bool:
+    return batch.features.ndim == 5
+
+
+def _rewards(net: RewardNet, batch: SampleBatch) -> torch.Tensor:
+    """Rewards [B, H, W], or [B, K, H, W] for a timed batch (one map per step)."""
+    return timed_rewards(net, batch.features).double() if _timed(batch) else net(batch.features)
+
+
+def _returns(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch, gamma: float) -> torch.Tensor:
+    if _timed(batch):
+        return timed_returns(mdp, reward, batch, gamma)
+    return discounted_returns(reward, batch, gamma)
+
+
 def evaluate(net: RewardNet, mdp: GridMDP, batch: SampleBatch, gamma: float) -> dict:
     """Ranking accuracy over all pairs of the batch with different labels (counted, never listed; NaN without
-    such pairs), their number, the per-move negative log-likelihood of the paths and the number of samples."""
+    such pairs), their number, the per-move negative log-likelihood of the paths and the number of samples
+    (timed batches: of the timed paths, on the time-expanded ``mdp``)."""
     with torch.no_grad():
-        reward = net(batch.features)
-        returns = discounted_returns(reward, batch, gamma).numpy()
-        loglik = _log_likelihoods(mdp, reward, batch)
+        reward = _rewards(net, batch)
+        returns = _returns(mdp, reward, batch, gamma).numpy()
+        loglik = timed_log_likelihoods(mdp, reward, batch) if _timed(batch) else _log_likelihoods(mdp, reward, batch)
     right, pairs = concordant_pairs(returns, batch.svcr.numpy())
     moves = float((batch.lengths - 1).sum())
     return {"ranking_accuracy": right / pairs if pairs else float("nan"), "pairs": int(pairs),
@@ -110,11 +127,12 @@ def batch_sampler(samples: list, config: TrainConfig) -> tuple[Draw, int]:
     return (lambda rng: (np.sort(rng.choice(len(samples), size=size, replace=False)), None)), 0
 
 
-def _ranking_term(reward: torch.Tensor, batch: SampleBatch, places: np.ndarray | None, gamma: float) -> torch.Tensor:
+def _ranking_term(mdp: GridMDP, reward: torch.Tensor, batch: SampleBatch, places: np.ndarray | None,
+                  gamma: float) -> torch.Tensor:
     """Equation 5 over the drawn pairs (0 for a uniform draw, which has none)."""
     if places is None:
         return torch.zeros((), dtype=reward.dtype)
-    returns = discounted_returns(reward, batch, gamma)
+    returns = _returns(mdp, reward, batch, gamma)
     idx = torch.from_numpy(places)
     return ranking_loss(returns[idx[:, 0]], returns[idx[:, 1]], batch.svcr[idx[:, 0]], batch.svcr[idx[:, 1]])
 
@@ -122,12 +140,17 @@ def _ranking_term(reward: torch.Tensor, batch: SampleBatch, places: np.ndarray |
 def train_step(net: RewardNet, optimizer: torch.optim.Optimizer, mdp: GridMDP, samples: list, draw: Draw,
                step: int, config: TrainConfig, successors: torch.Tensor | None = None) -> dict:
     """One training step (the body of :func:`train`'s loop): the batch drawn from a generator seeded by
-    (seed, step), the MEDIRL and ranking terms, one optimizer step; the step's row of the log."""
+    (seed, step), the MEDIRL and ranking terms, one optimizer step; the step's row of the log. Timed samples
+    (``config.space_time``): the MEDIRL term is the timed paths' negative log-likelihood on the time-expanded
+    ``mdp`` (the same gradient, expected minus demonstrated visits, per step and cell)."""
     members, places = draw(np.random.default_rng([config.seed, step]))
     batch = SampleBatch.from_samples([samples[k] for k in members])
-    reward = net(batch.features)
-    loss_medirl, _ = medirl_loss(mdp, reward, batch, successors)
-    loss_rank = _ranking_term(reward, batch, places, config.return_gamma)
+    reward = _rewards(net, batch)
+    if _timed(batch):
+        loss_medirl = -timed_log_likelihoods(mdp, reward, batch).mean()
+    else:
+        loss_medirl, _ = medirl_loss(mdp, reward, batch, successors)
+    loss_rank = _ranking_term(mdp, reward, batch, places, config.return_gamma)
     weight = config.ranking_weight if config.ranking else 0.0
     loss = t_medirl_loss(loss_medirl, loss_rank, reward, weight, config.ranking_gradient)
     optimizer.zero_grad()
@@ -147,8 +170,12 @@ def train(train_samples: list, val_samples: list, spec: FeatureSpec, config: Tra
     """
     if not train_samples:
         raise ConfigError("no training samples (is the dataset empty, or are all segments shorter than 2 cells?)")
+    timed = train_samples[0].features.ndim == 4
+    if timed != config.space_time:
+        raise ConfigError(f"train.space_time is {config.space_time} but the samples are "
+                          f"{'timed' if timed else 'time-free'} (solonav.irl.timed.timed_samples makes timed ones)")
     draw, n_pairs = batch_sampler(train_samples, config)
-    mdp = GridMDP(spec.rows, spec.cols)
+    mdp = space_time_mdp(spec.rows, spec.cols) if timed else GridMDP(spec.rows, spec.cols)
     succ = mdp.successors_torch()
     val_batch = SampleBatch.from_samples(val_samples) if val_samples else None
 
@@ -189,7 +216,8 @@ def _prefixed(figures: dict) -> dict:
 def _finish(out: Path, ckpt_path: Path, net: RewardNet, spec: FeatureSpec, config: TrainConfig, metrics: dict,
             log: list[dict], digest: str, command: str) -> None:
     """The model file and its record, the metrics log beside it; the checkpoint goes."""
-    save_reward_model(out, net, spec, config=config, metrics=metrics, data_digest=digest, command=command)
+    save_reward_model(out, net, spec, config=config, metrics=metrics, data_digest=digest, command=command,
+                      planner=PLANNER if config.space_time else None)
     checkpoint.write_log(out.with_suffix(".csv"), log)
     if ckpt_path.exists():
         ckpt_path.unlink()

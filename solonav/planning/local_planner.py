@@ -134,14 +134,21 @@ class SoloPlanner:
         self.safety_overrides = 0
 
     @classmethod
-    def from_file(cls, path: str | Path | None = None, name: str = "solo", **kwargs) -> SoloPlanner:
-        """Load a trained reward model (the shipped default for ``name`` when no path is given)."""
+    def from_file(cls, path: str | Path | None = None, name: str = "solo", config: LocalPlannerConfig | None = None,
+                  *, safety: bool = True, objective: str | None = None, **kwargs) -> SoloPlanner:
+        """Load a trained reward model (the shipped default for ``name`` when no path is given).
+
+        Without ``config`` the planner takes the settings the model records it was learned for (a space-time
+        model: ``objective="space_time"`` with diagonal moves; none: the defaults); ``safety`` and ``objective``
+        then apply as :func:`with_options` says.
+        """
         if path is None:
             if name not in DEFAULT_MODELS:
                 raise ConfigError(f"no default model for policy {name!r}; give a model path")
             path = DEFAULT_MODELS[name]
         net, record = load_reward_model(path)
-        return cls(net, FeatureSpec.from_dict(record["feature_spec"]), name=name, **kwargs)
+        config = with_options(config or model_planner_config(record, path), safety, objective)
+        return cls(net, FeatureSpec.from_dict(record["feature_spec"]), config=config, name=name, **kwargs)
 
     def set_waypoints(self, waypoints: np.ndarray | None) -> None:
         """The global path's waypoints (world frame); None means "the goal itself"."""
@@ -252,6 +259,20 @@ class SoloPlanner:
         return SocialDistanceLayer().social_distances(inputs)
 
 
+PLANNER_RECORD_FIELDS = ("objective", "diagonals")  # what a model's record may say about the planner
+
+
+def model_planner_config(record: dict, path: str | Path = "model") -> LocalPlannerConfig:
+    """The planner defaults with the settings a model's record names (``record["planner"]``, e.g. a space-time
+    model's objective and moves); an unknown setting is refused by name."""
+    settings = record.get("planner") or {}
+    unknown = sorted(set(settings) - set(PLANNER_RECORD_FIELDS))
+    if not isinstance(settings, dict) or unknown:
+        raise ConfigError(f"{path}: the record's planner settings may name {list(PLANNER_RECORD_FIELDS)}, got "
+                          f"{unknown or settings!r}")
+    return LocalPlannerConfig(**settings)
+
+
 def with_options(config: LocalPlannerConfig | None, safety: bool = True,
                  objective: str | None = None) -> LocalPlannerConfig:
     """``config`` (default: the defaults) with the safety check on or off (``--no-safety``) and, when given, the
@@ -275,14 +296,14 @@ def solo_policy(model: str | Path | None = None, *, learned_prediction: bool = F
     """
     if learned_prediction:
         kwargs["predictor"] = TrackPredictor()
-    return SoloPlanner.from_file(model, name="solo", config=with_options(config, safety, objective), **kwargs)
+    return SoloPlanner.from_file(model, "solo", config, safety=safety, objective=objective, **kwargs)
 
 
 def solo_dirl_policy(model: str | Path | None = None, *, safety: bool = True, objective: str | None = None,
                      config: LocalPlannerConfig | None = None, **kwargs) -> SoloPlanner:
     """The ``solo-dirl`` policy: SoLo DIRL, the shipped MEDIRL model unless ``model`` is given."""
-    return SoloPlanner.from_file(model, name="solo-dirl", config=with_options(config, safety, objective), **kwargs)
+    return SoloPlanner.from_file(model, "solo-dirl", config, safety=safety, objective=objective, **kwargs)
 
 
-__all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "TrackPredictor", "solo_dirl_policy",
-           "solo_policy", "with_options"]
+__all__ = ["DEFAULT_MODELS", "LocalPlannerConfig", "PlanStep", "SoloPlanner", "TrackPredictor", "model_planner_config",
+           "solo_dirl_policy", "solo_policy", "with_options"]

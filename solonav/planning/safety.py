@@ -46,6 +46,9 @@ class SafetyConfig:
     static_horizon: float = 0.5  # static obstacles: the robot can always stop, so look only this far ahead
     static_margin: float = 0.05
     escape: bool = True  # holonomic: also try every turn at full speed (v_pref), e.g. to outrun someone behind
+    # Holonomic: the planner's own command is kept unless its gap falls below the margin within this many s
+    # (None: the whole horizon); the candidates replacing it are still judged over the whole horizon.
+    trigger: float | None = None
     # Unicycle only (the holonomic search ignores these; chosen on validation and unseen training cases,
     # docs/planning.md):
     unicycle_horizon: float = 4.0  # s of look-ahead against people: a unicycle needs longer to get out of the way
@@ -61,6 +64,11 @@ class SafetyConfig:
     def __post_init__(self) -> None:
         check_positive("safety.horizon", self.horizon)
         check_positive("safety.margin", self.margin, allow_zero=True)
+        if self.trigger is not None:
+            check_positive("safety.trigger", self.trigger)
+            if self.trigger > self.horizon:
+                raise ConfigError(f"safety.trigger must be at most safety.horizon ({self.horizon}), got "
+                                  f"{self.trigger!r}")
         check_positive("safety.unicycle_horizon", self.unicycle_horizon)
         check_in("safety.unicycle_rollout", self.unicycle_rollout, ROLLOUTS)
         for name in ("unicycle_buffer", "unicycle_buffer_weight", "unicycle_uncertainty"):
@@ -204,8 +212,15 @@ def _holonomic(command: ActionXY, robot, around: _Surroundings, config: SafetyCo
         static = min_gaps(robot.position, everything, robot.radius, np.zeros((0, 2)), np.zeros((0, 2)),
                           around.radius, around.points, config.static_horizon, max(2, config.samples // 3))
         gaps = np.minimum(gaps, static - config.static_margin + config.margin)
-    if gaps[0] >= config.margin:
-        return SafetyReport(command, "clear", float(gaps[0]))
+    own = gaps[0]
+    if config.trigger is not None and config.trigger < config.horizon:
+        samples = max(1, round(config.samples * config.trigger / config.horizon))
+        own = min_gaps(robot.position, desired[None], robot.radius, around.people, around.velocities,
+                       around.radius, np.zeros((0, 2)), config.trigger, samples, config.uncertainty)[0]
+        if len(around.points):
+            own = min(own, static[0] - config.static_margin + config.margin)
+    if own >= config.margin:
+        return SafetyReport(command, "clear", float(own))
     best = _pick(gaps, np.linalg.norm(candidates - desired, axis=1), config.margin)
     if best is None:
         return SafetyReport(ActionXY(0.0, 0.0), "stop", float(gaps[-1]))

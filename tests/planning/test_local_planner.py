@@ -45,6 +45,21 @@ def test_safety_check_refuses_driving_into_an_oncoming_person():
     assert off.command == forward and off.reason == "off"
 
 
+def test_safety_trigger_lets_a_far_conflict_pass_and_still_acts_on_a_near_one():
+    # Someone 3.5 m ahead walks at the robot: the gap of driving forward falls below 0.2 m after about 1.35 s.
+    world, _ = observe(humans=[(0.0, -0.5)], goals=[(0.0, -8.0)])
+    world.human_vel = np.array([[0.0, -1.0]])
+    obs = world.observe()
+    forward = ActionXY(0.0, 1.0)
+    assert safe_command(forward, obs, 0.25).reason != "clear"  # the whole 3 s horizon sees it
+    assert safe_command(forward, obs, 0.25, SafetyConfig(trigger=3.0)).reason != "clear"
+    lazy = safe_command(forward, obs, 0.25, SafetyConfig(trigger=1.0))
+    assert lazy.reason == "clear" and lazy.command == forward
+    assert safe_command(forward, obs, 0.25, SafetyConfig(trigger=1.5)).reason != "clear"
+    with pytest.raises(ConfigError, match="safety.trigger"):
+        SafetyConfig(trigger=4.0)
+
+
 def test_safety_check_stops_before_a_wall_and_leaves_a_clear_road_alone():
     wall = PolygonObstacle.rectangle((0.0, -3.4), 4.0, 0.2)  # 0.3 m in front of the robot's disc
     _, obs = observe(obstacles=[wall])
