@@ -27,6 +27,17 @@ def test_eval_json_has_the_documented_keys(capsys):
     assert out["safety_override_rate"] is None  # ORCA has no safety check to report
 
 
+def test_eval_without_episodes_runs_the_rest_of_the_split_at_most_500(capsys):
+    # A recorded scene has 100 test cases: the default is the rest of them, not CrowdNav's 500 (refused before).
+    assert main(["eval", "--policy", "straight", "--scenario", "zara1", "--start", "97", "--workers", "1",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["episodes"] == 3
+    assert main(["eval", "--policy", "straight", "--start", "498", "--workers", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["episodes"] == 2  # CrowdNav's 500 test cases
+    assert main(["eval", "--policy", "straight", "--scenario", "zara1", "--start", "100"]) == 2  # past the end
+    assert "--start 100" in capsys.readouterr().err
+
+
 def test_eval_is_reproducible_and_matches_library(capsys):
     main(["eval", "--episodes", "6", "--visible", "--safety-space", "0.15", "--workers", "1", "--json"])
     first = json.loads(capsys.readouterr().out)

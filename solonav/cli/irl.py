@@ -77,7 +77,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="results folder")
     p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="a swept setting (repeatable): ranking_weight, rows, cols, resolution, steps, lr, "
-                        "weight_decay, pairs, seed, context, scene_bias, pairing, label, ranking_gradient")
+                        "weight_decay, pairs, seed, context, scene_bias, pairing, label, ranking_gradient, space_time")
     p.add_argument("--steps", type=int, default=1500, help="training steps of every trial (unless swept)")
     p.add_argument("--workers", type=int, default=None, help="trial processes (default: all cores)")
     p.add_argument("--ray", default=None, metavar="ADDRESS",

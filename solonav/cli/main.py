@@ -54,7 +54,12 @@ def _specs(args: argparse.Namespace):
     from solonav.sim.scenarios import make_scene
 
     options = (("human_num", args.humans),) if args.humans is not None else ()
-    cases = _case_range(args.split, args.start, args.episodes, args.scenario)
+    episodes = args.episodes
+    if episodes is None:  # the rest of the split from --start, at most the command's default
+        from solonav.sim.scenarios import split_size
+
+        episodes = max(1, min(args.default_episodes, split_size(args.split, args.scenario) - args.start))
+    cases = _case_range(args.split, args.start, episodes, args.scenario)
     make_scene(args.scenario, args.split, args.start, **dict(options))
     return [EpisodeSpec(args.scenario, args.split, i, options) for i in cases]
 
@@ -65,8 +70,11 @@ def _add_episode_args(p: argparse.ArgumentParser, *, episodes: int) -> None:
     p.add_argument("--policy", default="orca", choices=sorted(POLICIES), help="robot policy")
     add_world_args(p)
     p.add_argument("--split", default="test", choices=SPLITS, help="CrowdNav seeds: val 0+i, test 1000+i, train 2000+i")
-    p.add_argument("--episodes", type=int, default=episodes,
-                   help=f"number of cases, from --start (at most {MAX_EPISODES}; val has 100, test 500)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help=f"number of cases, from --start (at most {MAX_EPISODES}; default {episodes}, or the rest "
+                        "of the split where it has fewer: CrowdNav's val has 100, test 500, each recorded scene's "
+                        "100)")
+    p.set_defaults(default_episodes=episodes)
     p.add_argument("--start", type=int, default=0, help="first case index")
     p.add_argument("--visible", action="store_true", help="the robot is visible to the humans")
     p.add_argument("--safety-space", type=float, default=None, help="ORCA robot safety space (m)")

@@ -2,9 +2,9 @@
 
 Every trial trains a reward model on the dataset's train split with one combination of the swept settings
 (``ranking_weight``, the grid's ``rows``/``cols`` and ``resolution``, ``steps``, ``lr``, ``weight_decay``,
-``pairs``, ``context``, ``scene_bias``, ``pairing``, ``ranking_gradient``, ``seed``, and the ``label`` that ranks
-the pairs) and reports its validation ranking accuracy and per-move likelihood; the models are kept under
-``<out>/trials``.
+``pairs``, ``context``, ``scene_bias``, ``pairing``, ``ranking_gradient``, ``seed``, ``space_time`` (timed samples,
+the trial's model then planning in space-time), and the ``label`` that ranks the pairs) and reports its validation
+ranking accuracy and per-move likelihood; the models are kept under ``<out>/trials``.
 Trials run in worker processes, or with ``ray_address`` as Ray Tune trials on a local or remote Ray cluster (the
 optional ``[distributed]`` extra), so a user with a cluster sweeps without changing code. The test split is never
 looked at: choose on validation, then measure the chosen model with ``solonav eval-irl``.
@@ -38,7 +38,7 @@ _bool.__name__ = "bool"
 SWEEPABLE: dict[str, type | object] = {"ranking_weight": float, "rows": int, "cols": int, "resolution": float,
                                        "steps": int, "lr": float, "weight_decay": float, "pairs": int, "seed": int,
                                        "context": _bool, "scene_bias": _bool, "pairing": str, "label": str,
-                                       "ranking_gradient": str}
+                                       "ranking_gradient": str, "space_time": _bool}
 
 
 RESULT_KEYS = ("val_accuracy", "val_nll", "val_pairs", "seconds", "model")

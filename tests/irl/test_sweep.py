@@ -49,6 +49,21 @@ def test_sweep_trials_equal_the_train_command(tmp_path, dataset, capsys):
     assert trial["val_pairs"] == direct["pairs"] > 0
 
 
+def test_sweep_over_space_time_trains_what_train_space_time_trains(tmp_path, dataset, capsys):
+    results = run_sweep(dataset, tmp_path / "sweep", {"space_time": [False, True]}, base={"steps": 20},
+                        workers=1, log=lambda m: None)
+    timed = next(r for r in results if r["space_time"])
+    free = next(r for r in results if not r["space_time"])
+    assert json.loads(open(timed["model"].replace(".pt", ".json")).read())["planner"]["objective"] == "space_time"
+    assert "planner" not in json.loads(open(free["model"].replace(".pt", ".json")).read())
+    model = tmp_path / "direct.pt"
+    assert main(["train", "--data", str(dataset), "--out", str(model), "--steps", "20", "--space-time",
+                 "--quiet"]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    assert timed["val_nll"] == pytest.approx(direct["val_nll_per_move"], abs=1e-12)
+    assert timed["val_nll"] != pytest.approx(free["val_nll"], abs=1e-6)  # timed paths, not the time-free ones
+
+
 def test_sweep_refuses_a_folder_that_is_no_dataset(tmp_path):
     with pytest.raises(ConfigError, match="not a demonstration dataset"):
         run_sweep(tmp_path, tmp_path / "out", {"ranking_weight": [1.0]}, log=lambda m: None)
