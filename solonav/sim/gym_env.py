@@ -43,7 +43,7 @@ from gymnasium import spaces
 
 from solonav.sim.crowdnav_reward import RewardConfig
 from solonav.sim.robot import ActionVW, ActionXY
-from solonav.sim.scenarios import SCENARIOS, SPLIT_SIZES, Scene, make_scene
+from solonav.sim.scenarios import SCENARIOS, SPLIT_SIZES, Scene, make_scene, split_size
 from solonav.sim.world import Event, Observation, StepResult, World, WorldConfig, scenario_world_config
 from solonav.utils.validation import ConfigError, check_in
 
@@ -65,6 +65,7 @@ class CrowdNavEnv(gymnasium.Env):
         super().__init__()
         check_in("scenario", scenario, SCENARIOS)
         check_in("split", split, SPLIT_SIZES)
+        split_size(split, scenario)  # refuses a split the scenario does not have (a recorded scene has no train)
         check_in("observation", observation, OBSERVATION_MODES)
         if render_mode is not None:
             check_in("render_mode", render_mode, self.metadata["render_modes"])
@@ -131,8 +132,10 @@ class CrowdNavEnv(gymnasium.Env):
         if unknown:
             raise ConfigError(f"unknown reset option(s) {unknown}; known: index, split")
         if "split" in options:
-            self.split = check_in("split", options["split"], SPLIT_SIZES)
-        size = SPLIT_SIZES[self.split]
+            split = check_in("split", options["split"], SPLIT_SIZES)
+            split_size(split, self.scenario)  # refused before anything changes
+            self.split = split
+        size = split_size(self.split, self.scenario)  # a recorded scene has its own (100 val, 100 test)
         if options.get("index") is not None:
             index = options["index"]
             if isinstance(index, bool) or not isinstance(index, int | np.integer) or not 0 <= index < size:

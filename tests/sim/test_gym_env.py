@@ -131,6 +131,18 @@ def test_options_pick_cases_and_later_resets_follow_on():
         env.reset(options={"case": 1})
 
 
+def test_a_recorded_scene_has_its_own_cases():
+    env = CrowdNavEnv("zara1", split="test")
+    _, info = env.reset(seed=150)
+    assert (info["case"], info["split"]) == (50, "test")  # its 100 test cases, not CrowdNav's 500
+    with pytest.raises(ConfigError, match=r"index must be an integer in \[0, 100\)"):
+        env.reset(options={"index": 100})
+    with pytest.raises(ConfigError, match="scenario 'zara1' has no 'train' cases"):
+        CrowdNavEnv("zara1")
+    with pytest.raises(ConfigError, match="scenario 'zara1' has no 'train' cases"):
+        env.reset(options={"split": "train"})
+
+
 def _run(env, action, seed=0):
     env.reset(seed=seed)
     while True:
