@@ -266,10 +266,13 @@ def model_planner_config(record: dict, path: str | Path = "model") -> LocalPlann
     """The planner defaults with the settings a model's record names (``record["planner"]``, e.g. a space-time
     model's objective and moves); an unknown setting is refused by name."""
     settings = record.get("planner") or {}
-    unknown = sorted(set(settings) - set(PLANNER_RECORD_FIELDS))
-    if not isinstance(settings, dict) or unknown:
+    unknown = sorted(set(settings) - set(PLANNER_RECORD_FIELDS)) if isinstance(settings, dict) else settings
+    if unknown:
         raise ConfigError(f"{path}: the record's planner settings may name {list(PLANNER_RECORD_FIELDS)}, got "
-                          f"{unknown or settings!r}")
+                          f"{unknown!r}")
+    if not isinstance(settings.get("diagonals", False), bool):
+        raise ConfigError(f"{path}: the record's planner.diagonals must be true or false, got "
+                          f"{settings['diagonals']!r}")
     return LocalPlannerConfig(**settings)
 
 

@@ -162,3 +162,9 @@ def test_a_space_time_model_tells_the_planner_to_plan_in_space_time(tmp_path):
     save_reward_model(tmp_path / "odd.pt", net, FeatureSpec.from_dict(rec["feature_spec"]), planner={"speed": 2})
     with pytest.raises(ConfigError, match=r"odd.pt: the record's planner settings may name .* got \['speed'\]"):
         SoloPlanner.from_file(tmp_path / "odd.pt")
+    spec = FeatureSpec.from_dict(rec["feature_spec"])
+    for planner, message in (({"objective": "sideways"}, "planner.objective must be one of"),
+                             ({"diagonals": "yes"}, "planner.diagonals must be true or false, got 'yes'")):
+        save_reward_model(tmp_path / "odd.pt", net, spec, planner=planner)
+        with pytest.raises(ConfigError, match=message):
+            SoloPlanner.from_file(tmp_path / "odd.pt")
