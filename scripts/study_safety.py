@@ -28,7 +28,7 @@ KEYS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "invasion_
 
 def figures(variant: dict, args: argparse.Namespace) -> dict:
     """Aggregate figures of the solo policy with the check's fields ``variant`` on the chosen cases."""
-    base = LocalPlannerConfig(objective=args.objective)
+    base = LocalPlannerConfig(objective=args.objective, **json.loads(args.planner))
     config = replace(base, safety=replace(base.safety, **variant))
     policy = functools.partial(solo_policy, args.model, config=config)
     specs = [EpisodeSpec("circle_crossing", args.split, i) for i in range(args.start, args.start + args.episodes)]
@@ -42,6 +42,7 @@ def figures(variant: dict, args: argparse.Namespace) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", default="[{}]", help="JSON list of dicts of SafetyConfig fields")
+    parser.add_argument("--planner", default="{}", help="JSON dict of LocalPlannerConfig fields (not safety)")
     parser.add_argument("--model", default=None)
     parser.add_argument("--objective", default="exit")
     parser.add_argument("--split", choices=("val", "train"), default="val")
@@ -54,7 +55,7 @@ def main() -> None:
     args = parser.parse_args()
     for variant in json.loads(args.variants):
         row = figures(variant, args)
-        row.update(variant=variant, model=args.model, objective=args.objective, split=args.split, start=args.start,
+        row.update(variant=variant, planner=json.loads(args.planner), model=args.model, objective=args.objective, split=args.split, start=args.start,
                    episodes=args.episodes, kinematics=args.kinematics, visible=not args.invisible)
         print(" ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()), flush=True)
         if args.json:
