@@ -55,8 +55,9 @@ def main() -> None:
     args = parser.parse_args()
     for variant in json.loads(args.variants):
         row = figures(variant, args)
-        row.update(variant=variant, planner=json.loads(args.planner), model=args.model, objective=args.objective, split=args.split, start=args.start,
-                   episodes=args.episodes, kinematics=args.kinematics, visible=not args.invisible)
+        row.update(variant=variant, planner=json.loads(args.planner), model=args.model, objective=args.objective,
+                   split=args.split, start=args.start, episodes=args.episodes, kinematics=args.kinematics,
+                   visible=not args.invisible)
         print(" ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()), flush=True)
         if args.json:
             with open(args.json, "a") as f:

@@ -30,8 +30,8 @@ def _policy_options(args: argparse.Namespace) -> dict:
 
 
 PLANNER_OBJECTIVES = ("exit", "horizon", "space_time")
-SOLO_POLICIES = ("solo", "solo-dirl", "solo-handset")
 """--objective's choices: solonav.planning.local_planner.OBJECTIVES, here without importing the planner (torch)."""
+SOLO_POLICIES = ("solo", "solo-dirl", "solo-handset")  # the policies --objective and --no-safety apply to
 MAX_EPISODES = 100_000  # every episode's result stays in memory until the summary
 
 
