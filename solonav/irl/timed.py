@@ -26,6 +26,7 @@ from solonav.features.grid import grid_segments
 from solonav.irl.samples import DemoSample, segment_inputs
 from solonav.mdp import GridMDP
 from solonav.mdp.space_time import timed_path_log_likelihoods, timed_path_returns
+from solonav.utils.validation import ConfigError
 
 PLANNER = {"objective": "space_time", "diagonals": True}  # what a timed model's record tells the planner
 
@@ -36,8 +37,15 @@ def space_time_mdp(rows: int, cols: int) -> GridMDP:
 
 
 def step_seconds(resolution: float, v_pref: float, time_step: float) -> tuple[int, float]:
-    """Frames per timed step (one cell's travel at ``v_pref``, in whole frames of ``time_step``) and its seconds."""
-    every = max(1, round(resolution / v_pref / time_step))
+    """Frames per timed step (one cell's travel at ``v_pref``, in whole frames of ``time_step``) and its seconds.
+
+    The planner's slices are one cell's travel exactly (``resolution / v_pref``), so a grid whose travel is not a
+    whole number of frames is refused: its timed samples would be learned on other slices than it plans on."""
+    travel = resolution / v_pref
+    every = round(travel / time_step)
+    if every < 1 or abs(every * time_step - travel) > 1e-6:
+        raise ConfigError(f"space-time samples need one cell's travel (resolution {resolution} m / v_pref {v_pref} "
+                          f"m/s = {travel:g} s) to be a whole number of the recording's {time_step} s steps")
     return every, every * time_step
 
 

@@ -136,6 +136,14 @@ def test_the_timed_cut_follows_the_robot_one_cell_per_second_through_the_predict
         assert sample.svcr == by_key[(sample.episode_id, sample.t_start)].svcr
 
 
+def test_a_grid_whose_cell_travel_is_no_whole_number_of_frames_is_refused(tmp_path):
+    # 0.33 m at 1 m/s is 1.32 frames of 0.25 s: the planner's slices (0.33 s) would not be the ones learned on.
+    dataset = recorded_dataset(tmp_path, episodes=1)
+    stack = FeatureStack(LocalGrid(9, 9, 0.33))
+    with pytest.raises(ConfigError, match=r"resolution 0.33 m / v_pref 1.0 m/s = 0.33 s\) to be a whole number"):
+        timed_samples(dataset, stack, load_samples(dataset, stack, splits=("train",)))
+
+
 def test_a_space_time_model_tells_the_planner_to_plan_in_space_time(tmp_path):
     dataset = recorded_dataset(tmp_path)
     out = tmp_path / "st.pt"
