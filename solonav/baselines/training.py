@@ -98,7 +98,8 @@ def _open_rollouts(kind: str, lookahead: str, parallel: Parallel, visible: bool 
 def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 3000, il_epochs: int = 50,
                    il_lr: float = 0.01, rl: RLConfig | None = CROWDNAV_SCHEDULE, lookahead: str = "oracle",
                    seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
-                   parallel: Parallel = Parallel(), visible: bool = False) -> tuple[nn.Module, dict, ReplayMemory]:
+                   parallel: Parallel = Parallel(), visible: bool = False, snapshots: bool = False,
+                   ) -> tuple[nn.Module, dict, ReplayMemory]:
     """CrowdNav's whole training of a ``kind`` network: IL from ORCA episodes, then RL (``rl=None``: IL only).
 
     IL runs train cases ``0 .. il_episodes - 1``, RL the cases after them, so no case is seen twice. CADRL's cases
@@ -108,7 +109,9 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     are RL's best on validation (success rate, then time, every ``rl.evaluation_interval`` episodes), the record
     says which. ``command``, the command line that ran this (``solonav baselines train ...``), is kept in the
     record. ``parallel`` says how the work is spread (:class:`Parallel`; the default is CrowdNav's loop, one
-    episode at a time).
+    episode at a time). ``snapshots`` also saves the weights of every validation, not only the best, as
+    ``OUT_epN.pt`` (:func:`snapshot_path`), with the record of the run so far: CrowdNav keeps its last weights, not
+    its best, and these let the two be held against each other.
     """
     say = log or (lambda message: None)
     torch.manual_seed(seed)
@@ -117,7 +120,7 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     rollouts = _open_rollouts(kind, lookahead, parallel, visible)
     try:
         return _train_baseline(kind, net, options, rollouts, out, il_episodes, il_epochs, il_lr, rl, lookahead, seed,
-                               say, command, parallel, visible)
+                               say, command, parallel, visible, snapshots)
     finally:
         if rollouts is not None:
             rollouts.close()
@@ -126,7 +129,7 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
 def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts | None, out: str | Path | None,
                     il_episodes: int, il_epochs: int, il_lr: float, rl: RLConfig | None, lookahead: str, seed: int,
                     say: Callable[[str], None], command: str | None, parallel: Parallel, visible: bool,
-                    ) -> tuple[nn.Module, dict, ReplayMemory]:
+                    snapshots: bool = False) -> tuple[nn.Module, dict, ReplayMemory]:
     t0 = time.perf_counter()
     world = il_world_config(visible)
     data = (collect_il_data(il_episodes, config=world, scenario_options=options) if rollouts is None
@@ -163,9 +166,13 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
         """The best weights so far, saved at ``out`` with a partial record: a run cut short leaves them."""
         best = copy.deepcopy(net)
         best.load_state_dict(selection.best_state)
-        save_value_net(best, out, {**record, "reinforcement_learning": {
-            "partial": True, "config": rl.__dict__, "cases": [il_episodes, il_episodes + rl.episodes],
-            "evaluations": selection.evaluations, "kept": selection.kept}})
+        partial = {"partial": True, "config": rl.__dict__, "cases": [il_episodes, il_episodes + rl.episodes],
+                   "evaluations": selection.evaluations, "kept": selection.kept}
+        save_value_net(best, out, {**record, "reinforcement_learning": partial})
+        if snapshots:
+            latest = selection.evaluations[-1]
+            save_value_net(net, snapshot_path(out, latest["episode"]),
+                           {**record, "reinforcement_learning": {**partial, "snapshot": latest}})
 
     if rl is not None and rl.episodes > 0:
         record["reinforcement_learning"] = _rl_phase(net, rl, il_episodes, memory, seed, kind, lookahead, say,
@@ -174,6 +181,12 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
     if out is not None:
         save_value_net(net, out, record)
     return net.eval(), record, memory
+
+
+def snapshot_path(out: str | Path, episode: int) -> Path:
+    """Where ``train_baseline(..., snapshots=True)`` saves the weights validated after ``episode`` RL episodes."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}_ep{episode}{out.suffix}")
 
 
 def cases_used_until(phase: dict) -> int:

@@ -53,6 +53,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "space 0 (CrowdNav's robot visible = true, the setting of its visible rows); with "
                         "--continue-from the weights' own setting is kept and must agree")
     p.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
+    p.add_argument("--snapshots", action="store_true",
+                   help="also save the weights of every validation beside --out as OUT_epN.pt (the kept weights "
+                        "are the best; CrowdNav keeps its last)")
     p.set_defaults(func=cmd_train, command_parser=p)
     return baselines
 
@@ -84,7 +87,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from solonav.baselines.crowdnav_train import RLConfig
     from solonav.baselines.training import Parallel, continue_training, train_baseline
     from solonav.baselines.value_nets import VALUE_NETWORKS
-    from solonav.utils.validation import check_in
+    from solonav.utils.validation import ConfigError, check_in
 
     VALUE_NETWORKS.info(args.kind)  # an unknown kind or lookahead is refused by name before any work
     check_in("--lookahead", args.lookahead, LOOKAHEADS)
@@ -100,6 +103,9 @@ def cmd_train(args: argparse.Namespace) -> int:
                   evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases)
     command = command_line(args.command_parser, args)
     log = lambda m: print(m, flush=True)  # noqa: E731
+    if args.snapshots and (args.out is None or args.continue_from):
+        raise ConfigError("--snapshots needs --out and a fresh training (not --continue-from): "
+                          f"--out {args.out}, --continue-from {args.continue_from}")
     if args.continue_from:
         _, record = continue_training(args.continue_from, args.out, rl, args.lookahead, args.seed, log, command,
                                       parallel, visible=args.visible or None)
@@ -107,7 +113,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 0
     _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
                                   args.lookahead, args.seed, log=log, command=command, parallel=parallel,
-                                  visible=args.visible)
+                                  visible=args.visible, snapshots=args.snapshots)
     summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}
     summary["kept"] = record.get("reinforcement_learning", {}).get("kept")
     print(json.dumps(summary, indent=2, sort_keys=True))

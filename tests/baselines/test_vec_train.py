@@ -203,3 +203,30 @@ def test_every_validation_leaves_the_best_weights_so_far(tmp_path):
     final = json.loads(out.with_suffix(".json").read_text())
     assert "partial" not in final["reinforcement_learning"] and final["command"] == "x"
     assert [e["episode"] for e in final["reinforcement_learning"]["evaluations"]] == [0, 2, 4]
+
+
+def test_snapshots_keep_every_validated_weights(tmp_path):
+    """With ``snapshots`` every validation's weights are saved, each with its own evaluation in the record; the one
+    of the kept episode holds exactly the kept weights."""
+    from solonav.baselines.crowdnav_rl import load_value_net
+    from solonav.baselines.training import Parallel, snapshot_path, train_baseline
+
+    out = tmp_path / "cadrl.pt"
+    rl = RLConfig(episodes=4, train_batches=2, evaluation_interval=2, validation_cases=2)
+    train_baseline("cadrl", out, il_episodes=3, il_epochs=1, rl=rl, parallel=Parallel(workers=0, episodes_per_round=2),
+                   snapshots=True)
+    final = json.loads(out.with_suffix(".json").read_text())["reinforcement_learning"]
+    assert snapshot_path(out, 2) == tmp_path / "cadrl_ep2.pt"
+    states = {}
+    for episode in (0, 2, 4):
+        record = json.loads(snapshot_path(out, episode).with_suffix(".json").read_text())
+        assert record["reinforcement_learning"]["snapshot"]["episode"] == episode
+        states[episode] = load_value_net(snapshot_path(out, episode)).state_dict()
+    assert any(not torch.equal(states[0][k], states[4][k]) for k in states[0])  # they are the weights of the time
+    kept = load_value_net(out).state_dict()
+    assert all(torch.equal(kept[k], states[final["kept"]["episode"]][k]) for k in kept)
+
+
+def test_snapshots_need_an_output_file(capsys):
+    assert solonav_main(["baselines", "train", "cadrl", "--snapshots", "--rl-episodes", "0"]) == 2
+    assert "--snapshots needs --out" in capsys.readouterr().err
