@@ -37,6 +37,7 @@ from solonav.eval.metrics import aggregate
 from solonav.eval.published import CROWDNAV, PAPER_TABLE_II, PAPER_TABLE_III
 from solonav.eval.results import GroupFile, file_digest, result_row, row_metrics, stored_header
 from solonav.eval.runner import EpisodeResult, EpisodeSpec, iter_episodes, ray_episodes, run_episode
+from solonav.eval.tables import Column, fmt, write_grouped_tables
 from solonav.utils.io import atomic_write_text, nan_to_null
 from solonav.utils.validation import ConfigError, check_in
 
@@ -296,16 +297,21 @@ def summarize_group(method: Method, setting: str, scenario: str, group: GroupFil
     return {"method": method.key, "label": method.label, "setting": setting, "scenario": scenario, **agg}
 
 
-TABLE2_COLUMNS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "path_length", "discomfort_freq",
-                  "invasion_rate", "invasion_rate_authors", "svcr", "safety_override_rate", "plan_ms")
-_HEADINGS = ("success [95% CI]", "collision [95% CI]", "timeout", "time (s)", "path (m)", "discomfort",
-             "invasion/m", "invasion/m (authors)", "SVCR", "safety overrides", "plan ms/step")
-
-
-def _fmt(value, digits: int = 3) -> str:
-    if value is None:
-        return "-"
-    return f"{value:.{digits}f}"
+TABLE2 = (Column("success_rate", "success [95% CI]", published_digits=2),
+          Column("collision_rate", "collision [95% CI]", published_digits=2), Column("timeout_rate", "timeout"),
+          Column("nav_time", "time (s)", 2), Column("path_length", "path (m)", 2),
+          Column("discomfort_freq", "discomfort"), Column("invasion_rate", "invasion/m", 4),
+          Column("invasion_rate_authors", "invasion/m (authors)", 4), Column("svcr", "SVCR", 4),
+          Column("safety_override_rate", "safety overrides"), Column("plan_ms", "plan ms/step", 2))
+TABLE2_COLUMNS = tuple(c.key for c in TABLE2)
+_TABLE2_PREAMBLE = (
+    "# Table II: navigation benchmark\n\n"
+    "Rates over all episodes with 95 % Wilson intervals; time and path over successful episodes; "
+    "discomfort = steps closer than 0.2 m / all steps; invasion = social-circle entries per metre, the "
+    "circles from the density of the other people (ours) or with the robot counted in it (authors', the "
+    "definition of the paper's rows); SVCR = people's sudden velocity changes in the robot's local grid "
+    "per metre; safety overrides = steps whose command the safety check changed / all steps (- for a "
+    "policy without one).\n")
 
 
 def _published_rows(scenario: str, setting: str) -> list[tuple[str, str, dict]]:
@@ -318,47 +324,11 @@ def _published_rows(scenario: str, setting: str) -> list[tuple[str, str, dict]]:
 
 def write_table2(rows: list[dict], out: Path) -> tuple[Path, Path]:
     """Table II as Markdown (one table per scenario and setting, published rows beside ours) and CSV."""
-    md = io.StringIO()
-    md.write("# Table II: navigation benchmark\n\n")
-    md.write("Rates over all episodes with 95 % Wilson intervals; time and path over successful episodes; "
-             "discomfort = steps closer than 0.2 m / all steps; invasion = social-circle entries per metre, the "
-             "circles from the density of the other people (ours) or with the robot counted in it (authors', the "
-             "definition of the paper's rows); SVCR = people's sudden velocity changes in the robot's local grid "
-             "per metre; safety overrides = steps whose command the safety check changed / all steps (- for a "
-             "policy without one).\n")
-    keys = sorted({(r["scenario"], r["setting"]) for r in rows}, key=lambda k: (SCENARIOS.index(k[0]),
-                                                                               SETTINGS.index(k[1])))
-    csv_buffer = io.StringIO()
-    writer = csv.writer(csv_buffer)
-    writer.writerow(["scenario", "setting", "method", "source", "episodes", *TABLE2_COLUMNS, "success_ci_low",
-                     "success_ci_high", "collision_ci_low", "collision_ci_high"])
-    for scenario, setting in keys:
-        group = [r for r in rows if (r["scenario"], r["setting"]) == (scenario, setting)]
-        md.write(f"\n## {scenario}, robot {setting} ({group[0]['episodes']} {group[0].get('split', '')}cases)\n\n")
-        md.write("| method | source | " + " | ".join(_HEADINGS) + " |\n")
-        md.write("|---|---|" + "---|" * len(_HEADINGS) + "\n")
-        for r in group:
-            lo, hi = r["success_ci"]
-            clo, chi = r["collision_ci"]
-            cells = [f"{_fmt(r['success_rate'], 3)} [{lo:.3f}, {hi:.3f}]",
-                     f"{_fmt(r['collision_rate'], 3)} [{clo:.3f}, {chi:.3f}]", _fmt(r["timeout_rate"]),
-                     _fmt(r["nav_time"], 2), _fmt(r["path_length"], 2), _fmt(r["discomfort_freq"]),
-                     _fmt(r["invasion_rate"], 4), _fmt(r["invasion_rate_authors"], 4), _fmt(r["svcr"], 4),
-                     _fmt(r["safety_override_rate"], 3), _fmt(r["plan_ms"], 2)]
-            md.write(f"| {r['label']} | ours | " + " | ".join(cells) + " |\n")
-            writer.writerow([scenario, setting, r["label"], "ours", r["episodes"],
-                             *[r[c] for c in TABLE2_COLUMNS], lo, hi, clo, chi])
-        for label, source, figures in _published_rows(scenario, setting):
-            cells = [_fmt(figures.get("success_rate"), 2), _fmt(figures.get("collision_rate"), 2), "-",
-                     _fmt(figures.get("nav_time"), 2), "-", "-", _fmt(figures.get("invasion_rate"), 4),
-                     _fmt(figures.get("invasion_rate_authors"), 4), "-", "-", "-"]
-            md.write(f"| {label} | {source} | " + " | ".join(cells) + " |\n")
-            writer.writerow([scenario, setting, label, source, 500 if source == "CrowdNav" else "",
-                             *[figures.get(c, "") for c in TABLE2_COLUMNS], "", "", "", ""])
-    md_path, csv_path = out / "table2.md", out / "table2.csv"
-    atomic_write_text(md_path, md.getvalue())
-    atomic_write_text(csv_path, csv_buffer.getvalue())
-    return md_path, csv_path
+    ordered = sorted(rows, key=lambda r: (SCENARIOS.index(r["scenario"]), SETTINGS.index(r["setting"])))
+    return write_grouped_tables(
+        ordered, out, "table2", _TABLE2_PREAMBLE, TABLE2,
+        lambda scenario, setting, r: f"{scenario}, robot {setting} ({r['episodes']} {r.get('split', '')}cases)",
+        published=_published_rows)
 
 
 def write_figure5(config: BenchmarkConfig, out: Path) -> Path | None:
@@ -440,8 +410,8 @@ def write_table3(config: BenchmarkConfig, out: Path, rows: list[dict], log: Call
     for label, figures in table.items():
         paper = PAPER_TABLE_III.get(label, {})
         ci = figures.get("accuracy_ci")
-        md.write(f"| {label} | {_pct(figures['accuracy'])} | {_pct_interval(ci)} | {_fmt(figures['svcr'], 4)} | "
-                 f"{_pct(paper.get('accuracy'))} | {_fmt(paper.get('svcr'), 4)} |\n")
+        md.write(f"| {label} | {_pct(figures['accuracy'])} | {_pct_interval(ci)} | {fmt(figures['svcr'], 4)} | "
+                 f"{_pct(paper.get('accuracy'))} | {fmt(paper.get('svcr'), 4)} |\n")
     md.write(f"\nT-DIRL - DIRL: {100 * margin['value']:+.1f} points, 95 % interval "
              f"{_pct_interval(margin['ci'], '+')} (paper: +21.8).\n")
     if "note" in boot:
