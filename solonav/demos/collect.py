@@ -141,7 +141,7 @@ def collect(demonstrator: str, scenario: str, episodes: int, out: str | Path, *,
         humans = _check_int("humans", humans, 0)
     if not isinstance(visible, bool):
         raise ConfigError(f"visible must be true or false, got {visible!r}")
-    case_range(split, start, episodes)  # refuses a case range beyond the split, naming start and episodes
+    case_range(split, start, episodes, scenario=scenario)  # refuses a range beyond the split, naming start, episodes
     options = (("human_num", humans),) if humans is not None else ()
     overrides = tuple(sorted((overrides or {}).items()))
     make_demonstrator(demonstrator, seed, **dict(overrides))  # refuses bad parameters before any work

@@ -110,6 +110,7 @@ def test_episode_stats_of_a_record(tmp_path):
     ({"demonstrator": "nobody"}, "demonstrator"),
     ({"scenario": "moon"}, "scenario"),
     ({"start": 99, "split": "val", "episodes": 2}, "case index"),
+    ({"scenario": "zara1", "split": "test", "start": 98, "episodes": 5}, "of scenario 'zara1', but start 98"),
     ({"start": -1}, "start"),
     ({"seed": -2}, "seed"),
     ({"humans": -1}, "humans"),
