@@ -99,7 +99,7 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
                    il_lr: float = 0.01, rl: RLConfig | None = CROWDNAV_SCHEDULE, lookahead: str = "oracle",
                    seed: int = 0, log: Callable[[str], None] | None = None, command: str | None = None,
                    parallel: Parallel = Parallel(), visible: bool = False, snapshots: bool = False,
-                   ) -> tuple[nn.Module, dict, ReplayMemory]:
+                   il_on_memory: bool = False) -> tuple[nn.Module, dict, ReplayMemory]:
     """CrowdNav's whole training of a ``kind`` network: IL from ORCA episodes, then RL (``rl=None``: IL only).
 
     IL runs train cases ``0 .. il_episodes - 1``, RL the cases after them, so no case is seen twice. CADRL's cases
@@ -111,7 +111,9 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     record. ``parallel`` says how the work is spread (:class:`Parallel`; the default is CrowdNav's loop, one
     episode at a time). ``snapshots`` also saves the weights of every validation, not only the best, as
     ``OUT_epN.pt`` (:func:`snapshot_path`), with the record of the run so far: CrowdNav keeps its last weights, not
-    its best, and these let the two be held against each other.
+    its best, and these let the two be held against each other. ``il_on_memory`` fits IL on what the replay
+    memory holds after the IL pairs are pushed (the last ``capacity`` of them), as CrowdNav's ``train.py`` does,
+    instead of on all of them (the default, the shipped weights' setting).
     """
     say = log or (lambda message: None)
     torch.manual_seed(seed)
@@ -120,7 +122,7 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
     rollouts = _open_rollouts(kind, lookahead, parallel, visible)
     try:
         return _train_baseline(kind, net, options, rollouts, out, il_episodes, il_epochs, il_lr, rl, lookahead, seed,
-                               say, command, parallel, visible, snapshots)
+                               say, command, parallel, visible, snapshots, il_on_memory)
     finally:
         if rollouts is not None:
             rollouts.close()
@@ -129,7 +131,7 @@ def train_baseline(kind: str, out: str | Path | None = None, il_episodes: int = 
 def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts | None, out: str | Path | None,
                     il_episodes: int, il_epochs: int, il_lr: float, rl: RLConfig | None, lookahead: str, seed: int,
                     say: Callable[[str], None], command: str | None, parallel: Parallel, visible: bool,
-                    snapshots: bool = False) -> tuple[nn.Module, dict, ReplayMemory]:
+                    snapshots: bool = False, il_on_memory: bool = False) -> tuple[nn.Module, dict, ReplayMemory]:
     t0 = time.perf_counter()
     world = il_world_config(visible)
     data = (collect_il_data(il_episodes, config=world, scenario_options=options) if rollouts is None
@@ -137,11 +139,18 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
     collect_seconds = time.perf_counter() - t0
     say(f"IL data: {len(data.states)} transitions from {il_episodes} ORCA episodes {data.outcomes} "
         f"({collect_seconds:.0f} s)")
+    capacity = rl.capacity if rl is not None else RLConfig().capacity
+    memory = ReplayMemory(capacity)
+    if len(data.states):
+        memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
+    fit_states, fit_values = ((memory.states[:len(memory)], memory.values[:len(memory)])
+                              if il_on_memory and len(memory) else (data.states, data.values))
     t1 = time.perf_counter()
-    losses = fit_value_net(net, data.states, data.values, epochs=il_epochs, lr=il_lr, seed=seed,
+    losses = fit_value_net(net, fit_states, fit_values, epochs=il_epochs, lr=il_lr, seed=seed,
                            compile=parallel.compile)
     fit_seconds = time.perf_counter() - t1
-    say(f"IL fit: {il_epochs} epochs, MSE {losses[0]:.4f} -> {losses[-1]:.4f} ({fit_seconds:.0f} s)")
+    say(f"IL fit: {il_epochs} epochs on {len(fit_states)} transitions, MSE {losses[0]:.4f} -> {losses[-1]:.4f} "
+        f"({fit_seconds:.0f} s)")
     record: dict = {
         "kind": kind, "seed": seed, "scenario": "circle_crossing", "scenario_options": options,
         "world": f"holonomic robot, {'visible' if visible else 'invisible'} to the humans, ORCA humans "
@@ -152,13 +161,10 @@ def _train_baseline(kind: str, net: nn.Module, options: dict, rollouts: Rollouts
             "demonstrator": f"orca (safety_space {il_safety_space(world):g}, robot "
                             f"{'visible' if visible else 'invisible'})", "split": "train",
             "cases": [0, il_episodes], "epochs": il_epochs, "lr": il_lr, "transitions": len(data.states),
+            "fit_on": "replay memory" if il_on_memory else "all transitions", "fit_transitions": len(fit_states),
             "outcomes": data.outcomes, "collect_seconds": round(collect_seconds, 2),
             "fit_seconds": round(fit_seconds, 2), "losses": [round(loss, 6) for loss in losses]},
     }
-    capacity = rl.capacity if rl is not None else RLConfig().capacity
-    memory = ReplayMemory(capacity)
-    if len(data.states):
-        memory.push(data.states, data.values)  # CrowdNav keeps the IL pairs in the replay memory
     if command is not None:
         record["command"] = command
 

@@ -53,6 +53,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "space 0 (CrowdNav's robot visible = true, the setting of its visible rows); with "
                         "--continue-from the weights' own setting is kept and must agree")
     p.add_argument("--out", default=None, help="weights file (.pt); a .json record is written beside it")
+    p.add_argument("--il-on-memory", action="store_true",
+                   help="fit IL on what the replay memory keeps of the IL pairs (the last 100000, its capacity), as "
+                        "CrowdNav's train.py does; default: on all of them")
     p.add_argument("--snapshots", action="store_true",
                    help="also save the weights of every validation beside --out as OUT_epN.pt (the kept weights "
                         "are the best; CrowdNav keeps its last)")
@@ -103,6 +106,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                   evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases)
     command = command_line(args.command_parser, args)
     log = lambda m: print(m, flush=True)  # noqa: E731
+    if args.continue_from and args.il_on_memory:
+        raise ConfigError("--il-on-memory is an IL setting; --continue-from runs RL only")
     if args.snapshots and (args.out is None or args.continue_from):
         raise ConfigError("--snapshots needs --out and a fresh training (not --continue-from): "
                           f"--out {args.out}, --continue-from {args.continue_from}")
@@ -113,7 +118,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 0
     _, record, _ = train_baseline(args.kind, args.out, args.il_episodes, args.il_epochs, args.il_lr, rl,
                                   args.lookahead, args.seed, log=log, command=command, parallel=parallel,
-                                  visible=args.visible, snapshots=args.snapshots)
+                                  visible=args.visible, snapshots=args.snapshots,
+                                  il_on_memory=args.il_on_memory)
     summary = {k: v for k, v in record.items() if k not in ("imitation_learning", "reinforcement_learning")}
     summary["kept"] = record.get("reinforcement_learning", {}).get("kept")
     print(json.dumps(summary, indent=2, sort_keys=True))

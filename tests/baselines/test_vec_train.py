@@ -230,3 +230,17 @@ def test_snapshots_keep_every_validated_weights(tmp_path):
 def test_snapshots_need_an_output_file(capsys):
     assert solonav_main(["baselines", "train", "cadrl", "--snapshots", "--rl-episodes", "0"]) == 2
     assert "--snapshots needs --out" in capsys.readouterr().err
+
+
+def test_il_on_memory_fits_what_the_replay_memory_keeps():
+    """CrowdNav fits IL on its replay memory, which keeps only the last ``capacity`` pairs; the default fits all."""
+    from solonav.baselines.training import train_baseline
+
+    rl = RLConfig(episodes=0, capacity=50)
+    _, plain, memory = train_baseline("cadrl", None, il_episodes=3, il_epochs=1, rl=rl)
+    _, on_memory, _ = train_baseline("cadrl", None, il_episodes=3, il_epochs=1, rl=rl, il_on_memory=True)
+    il, il_memory = plain["imitation_learning"], on_memory["imitation_learning"]
+    assert il["transitions"] == il_memory["transitions"] > 50 == len(memory)
+    assert (il["fit_on"], il["fit_transitions"]) == ("all transitions", il["transitions"])
+    assert (il_memory["fit_on"], il_memory["fit_transitions"]) == ("replay memory", 50)
+    assert il["losses"] != il_memory["losses"]
