@@ -227,9 +227,11 @@ def test_snapshots_keep_every_validated_weights(tmp_path):
     assert all(torch.equal(kept[k], states[final["kept"]["episode"]][k]) for k in kept)
 
 
-def test_snapshots_need_an_output_file(capsys):
+def test_snapshots_need_an_output_file_and_il_on_memory_an_il_phase(capsys):
     assert solonav_main(["baselines", "train", "cadrl", "--snapshots", "--rl-episodes", "0"]) == 2
     assert "--snapshots needs --out" in capsys.readouterr().err
+    assert solonav_main(["baselines", "train", "cadrl", "--continue-from", "w.pt", "--il-on-memory"]) == 2
+    assert "--il-on-memory is an IL setting" in capsys.readouterr().err
 
 
 def test_il_on_memory_fits_what_the_replay_memory_keeps():
