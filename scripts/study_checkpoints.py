@@ -12,14 +12,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import subprocess
 import sys
 from pathlib import Path
 
-
-def fmt(seconds: float | None) -> str:
-    return "-" if seconds is None else f"{seconds:.2f}"
+from solonav.baselines.training import snapshot_paths
+from solonav.eval.tables import fmt
 
 
 def main() -> int:
@@ -32,9 +30,7 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--from-episode", type=int, default=0, help="skip the snapshots before this RL episode")
     args = parser.parse_args()
-    pattern = re.compile(rf"{re.escape(args.weights.stem)}_ep(\d+){re.escape(args.weights.suffix)}$")
-    snapshots = sorted((int(m.group(1)), p) for p in args.weights.parent.iterdir() if (m := pattern.match(p.name)))
-    snapshots = [(episode, path) for episode, path in snapshots if episode >= args.from_episode]
+    snapshots = [(episode, path) for episode, path in snapshot_paths(args.weights) if episode >= args.from_episode]
     if not snapshots:
         raise SystemExit(f"no snapshots {args.weights.stem}_epN{args.weights.suffix} in {args.weights.parent}")
     solonav = Path(sys.executable).with_name("solonav")
@@ -48,8 +44,8 @@ def main() -> int:
                    "--episodes", str(args.episodes), "--lookahead", args.lookahead, "--json"]
         command += ["--visible"] * args.visible + (["--workers", str(args.workers)] if args.workers else [])
         result = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
-        print(f"| {episode} | {own['success']:.2f} / {fmt(own['time'])} s | {result['success_rate']:.3f} | "
-              f"{result['collision_rate']:.3f} | {result['timeout_rate']:.3f} | {fmt(result['nav_time'])} |",
+        print(f"| {episode} | {own['success']:.2f} / {fmt(own['time'], 2)} s | {result['success_rate']:.3f} | "
+              f"{result['collision_rate']:.3f} | {result['timeout_rate']:.3f} | {fmt(result['nav_time'], 2)} |",
               flush=True)
     return 0
 

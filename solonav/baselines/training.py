@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -193,6 +194,14 @@ def snapshot_path(out: str | Path, episode: int) -> Path:
     """Where ``train_baseline(..., snapshots=True)`` saves the weights validated after ``episode`` RL episodes."""
     out = Path(out)
     return out.with_name(f"{out.stem}_ep{episode}{out.suffix}")
+
+
+def snapshot_paths(out: str | Path) -> list[tuple[int, Path]]:
+    """The snapshots saved beside ``out`` (:func:`snapshot_path`), as (RL episode, path) in episode order."""
+    out = Path(out)
+    name = re.compile(rf"{re.escape(out.stem)}_ep(\d+){re.escape(out.suffix)}")
+    return sorted((int(m.group(1)), path) for path in out.parent.glob(f"{out.stem}_ep*{out.suffix}")
+                  if (m := name.fullmatch(path.name)))
 
 
 def cases_used_until(phase: dict) -> int:

@@ -209,7 +209,7 @@ def test_snapshots_keep_every_validated_weights(tmp_path):
     """With ``snapshots`` every validation's weights are saved, each with its own evaluation in the record; the one
     of the kept episode holds exactly the kept weights."""
     from solonav.baselines.crowdnav_rl import load_value_net
-    from solonav.baselines.training import Parallel, snapshot_path, train_baseline
+    from solonav.baselines.training import Parallel, snapshot_path, snapshot_paths, train_baseline
 
     out = tmp_path / "cadrl.pt"
     rl = RLConfig(episodes=4, train_batches=2, evaluation_interval=2, validation_cases=2)
@@ -217,6 +217,7 @@ def test_snapshots_keep_every_validated_weights(tmp_path):
                    snapshots=True)
     final = json.loads(out.with_suffix(".json").read_text())["reinforcement_learning"]
     assert snapshot_path(out, 2) == tmp_path / "cadrl_ep2.pt"
+    assert snapshot_paths(out) == [(e, snapshot_path(out, e)) for e in (0, 2, 4)]  # every one, in episode order
     states = {}
     for episode in (0, 2, 4):
         record = json.loads(snapshot_path(out, episode).with_suffix(".json").read_text())
