@@ -189,12 +189,18 @@ class ReplayMemory:
             self.position = int((self.position + len(chunk_s)) % self.capacity)
             self.size = min(self.size + len(chunk_s), self.capacity)
 
-    def sample(self, batch_size: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-        """A uniform random batch (with replacement)."""
+    def sample(self, batch_size: int, generator: torch.Generator, replacement: bool = True
+               ) -> tuple[torch.Tensor, torch.Tensor]:
+        """A uniform random batch, with replacement (default) or without, as CrowdNav's shuffled DataLoader draws
+        each batch (``replacement=False``: ``batch_size`` distinct pairs, drawn again until no pair repeats)."""
         if self.states is None or self.size == 0:
             raise ValueError("cannot sample from an empty replay memory")
-        idx = torch.randint(self.size, (batch_size,), generator=generator)
-        return self.states[idx], self.values[idx]
+        if not replacement and batch_size > self.size:
+            raise ValueError(f"cannot draw {batch_size} distinct pairs from a replay memory of {self.size}")
+        while True:
+            idx = torch.randint(self.size, (batch_size,), generator=generator)
+            if replacement or len(torch.unique(idx)) == batch_size:
+                return self.states[idx], self.values[idx]
 
 
 @dataclass(frozen=True)
@@ -212,6 +218,7 @@ class RLConfig:
     epsilon_decay: float = 4000
     evaluation_interval: int = 1000
     validation_cases: int = 100
+    batch_replacement: bool = True  # False: each batch of distinct pairs, as CrowdNav's shuffled DataLoader
 
 
 def epsilon_at(rl: RLConfig, episode: int) -> float:
@@ -366,7 +373,7 @@ def train_rl(net: nn.Module, rl: RLConfig | None = None, scenario: str = "circle
             episode_states = torch.stack(states)
             memory.push(episode_states[:-1], td_targets(target, [episode_states], [rewards], discount)[0])
         if len(memory) >= rl.batch_size:
-            losses.append(float(np.mean([step(*memory.sample(rl.batch_size, generator))
+            losses.append(float(np.mean([step(*memory.sample(rl.batch_size, generator, rl.batch_replacement))
                                          for _ in range(rl.train_batches)])))
         if (episode + 1) % rl.target_update_interval == 0:
             target.load_state_dict(net.state_dict())

@@ -390,7 +390,7 @@ def train_rl_together(net: nn.Module, rollouts: Rollouts, rl: RLConfig | None = 
         _remember(memory, target, results, discount)
         if len(memory) >= rl.batch_size:
             for _ in episodes:
-                losses.append(float(np.mean([step(*memory.sample(rl.batch_size, generator))
+                losses.append(float(np.mean([step(*memory.sample(rl.batch_size, generator, rl.batch_replacement))
                                              for _ in range(rl.train_batches)])))
         if any((e + 1) % rl.target_update_interval == 0 for e in episodes):
             target.load_state_dict(net.state_dict())

@@ -56,6 +56,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--il-on-memory", action="store_true",
                    help="fit IL on what the replay memory keeps of the IL pairs (the last 100000, its capacity), as "
                         "CrowdNav's train.py does; default: on all of them")
+    p.add_argument("--batches-without-replacement", action="store_true",
+                   help="RL's SGD batches of distinct replay pairs, as CrowdNav's shuffled DataLoader draws them; "
+                        "default: uniform with replacement (the shipped weights' setting)")
     p.add_argument("--snapshots", action="store_true",
                    help="also save the weights of every validation beside --out as OUT_epN.pt (the kept weights "
                         "are the best; CrowdNav keeps its last)")
@@ -103,7 +106,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         threads = args.threads or os.cpu_count() or 1
     torch.set_num_threads(threads)
     rl = RLConfig(episodes=args.rl_episodes, epsilon_start=args.epsilon_start, epsilon_decay=args.epsilon_decay,
-                  evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases)
+                  evaluation_interval=args.evaluation_interval, validation_cases=args.validation_cases,
+                  batch_replacement=not args.batches_without_replacement)
     command = command_line(args.command_parser, args)
     log = lambda m: print(m, flush=True)  # noqa: E731
     if args.continue_from and args.il_on_memory:

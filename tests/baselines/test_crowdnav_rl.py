@@ -279,6 +279,23 @@ def test_replay_memory_is_a_ring_buffer():
         ReplayMemory(3).sample(1, torch.Generator())
 
 
+def test_replay_batches_without_replacement_are_distinct_and_uniform():
+    """CrowdNav's shuffled DataLoader: every batch holds distinct pairs, each pair as likely as any other."""
+    memory = ReplayMemory(10)
+    memory.push(torch.zeros(10, 1, 13), torch.arange(10.0))
+    generator = torch.Generator().manual_seed(0)
+    counts = np.zeros(10)
+    for _ in range(2000):
+        _, values = memory.sample(8, generator, replacement=False)
+        assert len(set(values.tolist())) == 8
+        counts[values.long().numpy()] += 1
+    assert counts == pytest.approx(np.full(10, 2000 * 8 / 10), rel=0.05)  # 1600 each; sd about 13
+    with_replacement = [len(set(memory.sample(8, generator)[1].tolist())) for _ in range(200)]
+    assert min(with_replacement) < 8  # the default repeats pairs
+    with pytest.raises(ValueError, match="cannot draw 11 distinct pairs from a replay memory of 10"):
+        memory.sample(11, generator, replacement=False)
+
+
 def test_oracle_lookahead_sees_where_the_humans_go():
     """The oracle's next human positions are the simulator's; constant velocity differs when people turn."""
     world = World(il_world_config())
