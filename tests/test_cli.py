@@ -16,7 +16,8 @@ from solonav.utils.validation import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {"success_rate", "collision_rate", "timeout_rate", "nav_time", "path_length", "discomfort_freq",
-        "min_separation", "invasion_rate", "invasion_rate_authors", "safety_override_rate"}
+        "min_separation", "invasion_rate", "invasion_rate_authors", "safety_override_rate",
+        "safety_audit_rate"}
 
 
 def test_eval_json_has_the_documented_keys(capsys):
@@ -25,6 +26,14 @@ def test_eval_json_has_the_documented_keys(capsys):
     assert KEYS <= set(out)
     assert out["episodes"] == 4 and out["visible"] is False
     assert out["safety_override_rate"] is None  # ORCA has no safety check to report
+    assert out["safety_audit_rate"] is None  # nor was it audited
+
+
+def test_eval_audits_any_policy_against_the_safety_check(capsys):
+    assert main(["eval", "--policy", "straight", "--episodes", "3", "--workers", "1", "--json",
+                 "--audit-safety"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 0 < out["safety_audit_rate"] < 1 and out["safety_override_rate"] is None
 
 
 def test_eval_without_episodes_runs_the_rest_of_the_split_at_most_500(capsys):

@@ -101,7 +101,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     specs = _specs(args)
     t0 = time.perf_counter()
     results = []
-    for result in _progress(iter_episodes(factory, specs, config, workers=args.workers), len(specs), args):
+    episodes = iter_episodes(factory, specs, config, workers=args.workers, audit_safety=args.audit_safety)
+    for result in _progress(episodes, len(specs), args):
         results.append(result)
     wall = time.perf_counter() - t0
     summary = aggregate([r.metrics for r in results])
@@ -286,6 +287,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_episode_args(p, episodes=500)
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.add_argument("--audit-safety", action="store_true",
+                   help="also count the steps whose command the SoLo safety check would change, leaving each "
+                        "command as the policy gave it (safety_audit_rate; any policy, e.g. a baseline or solo "
+                        "--no-safety)")
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("render", help="run one episode and write its trajectory picture (PNG) and animation")

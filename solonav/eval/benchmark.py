@@ -54,7 +54,9 @@ KINEMATICS = ("holonomic", "unicycle")
 class Method:
     """A benchmarked method: a display name, a ``solonav.policies`` name, its options, its weights file, and the
     robot it drives (``kinematics``: CrowdNav's holonomic robot, or the Fetch-like unicycle of
-    :meth:`solonav.sim.robot.RobotConfig.fetch`); ``figure5``: drawn in Figure 5 (the paper's methods only)."""
+    :meth:`solonav.sim.robot.RobotConfig.fetch`); ``figure5``: drawn in Figure 5 (the paper's methods only);
+    ``audit``: on the crossing scenarios its commands are audited by the SoLo safety check
+    (:func:`solonav.eval.runner.run_episode`'s ``audit_safety``), for the methods that do not run it themselves."""
 
     key: str
     label: str
@@ -65,6 +67,7 @@ class Method:
     weights_by_setting: tuple = ()  # (setting, file): weights that differ by setting (digested instead of weights)
     kinematics: str = "holonomic"
     figure5: bool = True
+    audit: bool = True  # Table II counts the steps the safety check would change (False: the method has the check)
 
     def __post_init__(self) -> None:
         check_in(f"method {self.key}: kinematics", self.kinematics, KINEMATICS)
@@ -104,11 +107,11 @@ def default_methods() -> dict[str, Method]:
     tdirl, dirl = str(models / "solo_tdirl.pt"), str(models / "solo_dirl.pt")
     no_safety = (("safety", False),)
     methods = [
-        Method("solo", "SoLo T-DIRL", "solo", weights=tdirl),
-        Method("solo-dirl", "SoLo DIRL", "solo-dirl", weights=dirl),
+        Method("solo", "SoLo T-DIRL", "solo", weights=tdirl, audit=False),
+        Method("solo-dirl", "SoLo DIRL", "solo-dirl", weights=dirl, audit=False),
         # the same planner on a hand-set cost of the same layers: what learning buys (its weights live in its source)
         Method("solo-handset", "SoLo, hand-set cost", "solo-handset",
-               weights=str(Path(__file__).resolve().parents[1] / "planning" / "handset.py")),
+               weights=str(Path(__file__).resolve().parents[1] / "planning" / "handset.py"), audit=False),
         Method("sarl", "SARL", "sarl", weights_by_setting=shipped("sarl")),
         Method("lstm-rl", "LSTM-RL", "lstm-rl", weights_by_setting=shipped("lstm_rl")),
         Method("cadrl", "CADRL", "cadrl", weights_by_setting=shipped("cadrl")),
@@ -124,7 +127,7 @@ def default_methods() -> dict[str, Method]:
         Method("solo-no-safety", "SoLo T-DIRL, no safety check", "solo", no_safety, tdirl, figure5=False),
         Method("solo-dirl-no-safety", "SoLo DIRL, no safety check", "solo-dirl", no_safety, dirl, figure5=False),
         Method("solo-fetch", "SoLo T-DIRL, Fetch-like unicycle", "solo", weights=tdirl, kinematics="unicycle",
-               figure5=False),
+               figure5=False, audit=False),
     ]
     return {m.key: m for m in methods}
 
@@ -198,11 +201,18 @@ def group_header(method: Method, setting: str, scenario: str, split: str) -> dic
               "options": method.options_for(setting), "weights_sha256": file_digest(method.weights_for(setting)),
               "kinematics": method.kinematics, "setting": setting, "scenario": scenario, "split": split,
               "solonav": __version__}
+    if audited(method, scenario):
+        header["audit_safety"] = True
     if scenario in REPLAY_SCENARIOS:  # the cases and the crowd model of a recorded scene
         from solonav.sim.replay import CASES_VERSION
 
         header.update(cases_version=CASES_VERSION, crowd=REPLAY_CROWDS[setting])
     return header
+
+
+def audited(method: Method, scenario: str) -> bool:
+    """Whether ``method``'s episodes in ``scenario`` are audited by the safety check (Table II's crossings only)."""
+    return method.audit and scenario in SCENARIOS
 
 
 def _open_groups(config: BenchmarkConfig, out: Path, log: Callable[[str], None] = lambda message: None,
@@ -236,9 +246,10 @@ def _missing_results(config: BenchmarkConfig, method: Method, setting: str, scen
         return ()
     factory = method.factory(setting)
     wc = world_config(setting, method.kinematics, scenario)
+    audit = audited(method, scenario)
     if config.ray_address:
-        return ray_episodes(factory, missing, wc, config.ray_address)
-    return iter_episodes(factory, missing, wc, workers=config.workers)
+        return ray_episodes(factory, missing, wc, config.ray_address, audit_safety=audit)
+    return iter_episodes(factory, missing, wc, workers=config.workers, audit_safety=audit)
 
 
 def run_benchmark(config: BenchmarkConfig, *, progress: bool = False,
@@ -302,7 +313,8 @@ TABLE2 = (Column("success_rate", "success [95% CI]", published_digits=2),
           Column("nav_time", "time (s)", 2), Column("path_length", "path (m)", 2),
           Column("discomfort_freq", "discomfort"), Column("invasion_rate", "invasion/m", 4),
           Column("invasion_rate_authors", "invasion/m (authors)", 4), Column("svcr", "SVCR", 4),
-          Column("safety_override_rate", "safety overrides"), Column("plan_ms", "plan ms/step", 2))
+          Column("safety_override_rate", "safety overrides"), Column("safety_audit_rate", "check would change"),
+          Column("plan_ms", "plan ms/step", 2))
 TABLE2_COLUMNS = tuple(c.key for c in TABLE2)
 _TABLE2_PREAMBLE = (
     "# Table II: navigation benchmark\n\n"
@@ -311,7 +323,8 @@ _TABLE2_PREAMBLE = (
     "circles from the density of the other people (ours) or with the robot counted in it (authors', the "
     "definition of the paper's rows); SVCR = people's sudden velocity changes in the robot's local grid "
     "per metre; safety overrides = steps whose command the safety check changed / all steps (- for a "
-    "policy without one).\n")
+    "policy without one); check would change = steps whose command the same check would have changed, the command "
+    "executed as given / all steps (the methods without the check).\n")
 
 
 def _published_rows(scenario: str, setting: str) -> list[tuple[str, str, dict]]:

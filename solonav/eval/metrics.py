@@ -18,6 +18,9 @@ Per episode (from its :class:`~solonav.sim.world.Trajectory`):
   invasion rates can be held against ours by their own definition;
 - safety_overrides: steps whose command the policy's safety check changed (from the policy's ``episode_stats``;
   None for a policy without one).
+- safety_audits: steps whose command the SoLo safety check (default configuration) would have changed, the
+  command executed as given (``run_episode(audit_safety=True)``, ``solonav eval --audit-safety``; None when not
+  audited): the same verdict held against any policy.
 - sudden_changes: the paper's Algorithm 1 over the whole episode, the way the demonstrations are cut: the
   robot's path is split into local-grid segments (:func:`solonav.features.grid.grid_segments`, the default 3 x 3
   grid of 1 m cells facing the goal), and every sudden velocity change of a person inside the current segment's
@@ -54,6 +57,7 @@ class EpisodeMetrics:
     sudden_changes: int = 0
     invasions_authors: int | None = None  # None: not measured (built by hand without it)
     safety_overrides: int | None = None  # None: the policy has no safety check to report
+    safety_audits: int | None = None  # None: not audited
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -130,7 +134,8 @@ def aggregate(episodes: list[EpisodeMetrics]) -> dict:
     the robot's total path length in all episodes (per metre), invasion_rate_authors the same with the robot
     counted in the density (None unless every episode measured it); svcr is all sudden changes over that length;
     safety_override_rate is the overridden steps over all steps of the episodes whose policy reported them (None
-    when none did).
+    when none did); safety_audit_rate the same of the audited steps the check would have changed (None when no
+    episode was audited).
     """
     n = len(episodes)
     if n == 0:
@@ -152,7 +157,8 @@ def aggregate(episodes: list[EpisodeMetrics]) -> dict:
         "invasion_rate": sum(e.invasions for e in episodes) / total_path if total_path > 0 else 0.0,
         "svcr": sum(e.sudden_changes for e in episodes) / total_path if total_path > 0 else 0.0,
         "invasion_rate_authors": _authors_rate(episodes, total_path),
-        "safety_override_rate": _override_rate(episodes),
+        "safety_override_rate": _step_rate(episodes, "safety_overrides"),
+        "safety_audit_rate": _step_rate(episodes, "safety_audits"),
     }
 
 
@@ -163,10 +169,10 @@ def _authors_rate(episodes: list[EpisodeMetrics], total_path: float) -> float | 
     return sum(e.invasions_authors for e in episodes) / total_path if total_path > 0 else 0.0
 
 
-def _override_rate(episodes: list[EpisodeMetrics]) -> float | None:
-    """Overridden steps over the steps of the episodes that reported overrides; None when none did."""
-    reported = [e for e in episodes if e.safety_overrides is not None]
+def _step_rate(episodes: list[EpisodeMetrics], count: str) -> float | None:
+    """The steps counted in field ``count`` over the steps of the episodes that reported it; None when none did."""
+    reported = [e for e in episodes if getattr(e, count) is not None]
     steps = sum(e.steps for e in reported)
     if not reported:
         return None
-    return sum(e.safety_overrides for e in reported) / steps if steps else 0.0
+    return sum(getattr(e, count) for e in reported) / steps if steps else 0.0

@@ -111,6 +111,31 @@ def test_run_episode_reads_the_policys_override_count():
         (result.metrics.steps // 3) / result.metrics.steps)
 
 
+def test_the_audit_counts_the_steps_the_check_would_change_and_changes_none():
+    """A straight robot against one invisible person crossing the circle's centre: both move at constant velocity,
+    so the steps the check would change are, by hand, those whose straight-line prediction comes within the 0.2 m
+    margin in the next 3 s (at the check's 24 samples); the audited episode is the unaudited one, step for step."""
+    samples = 0.125 * np.arange(1, 25)
+    for case in range(3):
+        world = World(world_config("invisible"))
+        spec = EpisodeSpec("circle_crossing", "val", case, (("human_num", 1),))
+        audited = run_episode(world, StraightToGoal(), spec, keep_trajectory=True, audit_safety=True)
+        plain = run_episode(world, StraightToGoal(), spec, keep_trajectory=True)
+        traj = audited.trajectory
+        np.testing.assert_array_equal(traj.robot_pos, plain.trajectory.robot_pos)
+        assert plain.metrics.safety_audits is None and plain.metrics.safety_overrides is None
+        expected = 0
+        for step, command in enumerate(np.asarray(traj.commands, float)):
+            offset = traj.human_pos[step, 0] - traj.robot_pos[step]
+            closing = traj.human_vel[step, 0] - command
+            gaps = np.linalg.norm(offset[None] + closing[None] * samples[:, None], axis=1) - 0.6  # two 0.3 m discs
+            expected += bool(gaps.min() < 0.2)
+        assert 0 < audited.metrics.safety_audits == expected < audited.metrics.steps
+        rates = aggregate([audited.metrics, plain.metrics])
+        assert rates["safety_audit_rate"] == pytest.approx(expected / audited.metrics.steps)  # audited steps only
+        assert rates["safety_override_rate"] is None
+
+
 def test_the_ablation_methods_are_default_methods():
     methods = default_methods()
     assert dict(methods["solo-no-safety"].options) == {"safety": False} and methods["solo-no-safety"].policy == "solo"
@@ -119,6 +144,12 @@ def test_the_ablation_methods_are_default_methods():
     assert methods["solo-fetch"].weights == methods["solo"].weights
     assert methods["solo-handset"].policy == "solo-handset" and methods["solo-handset"].weights.endswith("handset.py")
     assert BenchmarkConfig().methods[:2] == ("solo", "solo-dirl")
+    # The methods running the safety check are not audited by it, the others are, on the crossings (Table II):
+    checked = {key for key, method in methods.items() if not method.audit}
+    assert checked == {"solo", "solo-dirl", "solo-handset", "solo-fetch"}
+    assert "audit_safety" not in group_header(methods["solo"], "visible", "circle_crossing", "test")
+    assert group_header(methods["sarl"], "visible", "circle_crossing", "test")["audit_safety"] is True
+    assert "audit_safety" not in group_header(methods["sarl"], "visible", "zara1", "test")
     with pytest.raises(ConfigError, match="kinematics must be one of"):
         world_config("visible", "legged")
 

@@ -46,6 +46,7 @@ def test_benchmark_writes_tables_and_resumes(tmp_path):
     assert second["episodes_run"] == 2 and second["episodes_reused"] == 4
     rows = [json.loads(line) for line in _lines(group)]
     assert [r["index"] for r in rows[1:]] == [0, 1, 2] and rows[0]["header"]["options"] == {"safety_space": 0.0}
+    assert rows[0]["header"]["audit_safety"] is True and all(r["safety_audits"] >= 0 for r in rows[1:])
     third = run_benchmark(small(tmp_path, episodes=3), log=lambda m: None)
     assert third["episodes_run"] == 0
     assert [r["success_rate"] for r in third["rows"]] == [r["success_rate"] for r in second["rows"]]
@@ -57,6 +58,7 @@ def test_benchmark_writes_tables_and_resumes(tmp_path):
         records = list(csv.DictReader(f))
     ours = [r for r in records if r["source"] == "ours"]
     assert {r["method"] for r in ours} == {"ORCA", "Social force"} and all(r["episodes"] == "3" for r in ours)
+    assert all(0 <= float(r["safety_audit_rate"]) <= 1 and r["safety_override_rate"] == "" for r in ours)
     assert 0 <= float(ours[0]["success_ci_low"]) <= float(ours[0]["success_rate"]) <= float(ours[0]["success_ci_high"])
     assert (out / "figure5.png").stat().st_size > 10_000
     assert json.loads((out / "summary.json").read_text())["episodes_run"] == 0
