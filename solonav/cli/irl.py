@@ -18,6 +18,9 @@ def register(sub) -> None:
     p.add_argument("--rows", type=int, default=3)
     p.add_argument("--cols", type=int, default=None)
     p.add_argument("--resolution", type=float, default=1.0, help="cell size (m); the paper trains 3x3 of 1 m")
+    p.add_argument("--layers", default=None,
+                   help="comma-separated feature layers by registered name, in order (default: the paper's four, "
+                        "goal_distance,obstacles,predicted_trajectories,social_distance; e.g. add arrival_conflict)")
     p.add_argument("--steps", type=int, default=1500)
     p.add_argument("--pairs", type=int, default=16, help="pairs of demonstrations per step")
     p.add_argument("--ranking-weight", type=float, default=100.0,
@@ -102,10 +105,18 @@ def _label_argument(parser: argparse.ArgumentParser, what: str) -> None:
                              "operator's quality (each demonstrator's mean robot-caused rate over the split)")
 
 
-def _stack(rows: int, cols: int, resolution: float):
+def _stack(rows: int, cols: int, resolution: float, layers: str | None = None):
+    """The feature stack on a rows x cols grid: the default layers, or those ``layers`` names (each by its
+    registered name, with its default parameters; an unknown name is refused, listing the known ones)."""
     from solonav.features import FeatureStack, LocalGrid
+    from solonav.features.layers import LAYERS
 
-    return FeatureStack(LocalGrid(rows, cols, resolution))
+    if layers is None:
+        return FeatureStack(LocalGrid(rows, cols, resolution))
+    names = [name.strip() for name in layers.split(",") if name.strip()]
+    if not names:
+        raise ConfigError(f"--layers must name at least one feature layer, got {layers!r}")
+    return FeatureStack(LocalGrid(rows, cols, resolution), [LAYERS[name]() for name in names])
 
 
 def _hidden(text: str) -> tuple[int, ...]:
@@ -130,7 +141,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                          ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every,
                          space_time=args.space_time)
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
-    result = train_on_dataset(args.data, _stack(args.rows, args.cols or args.rows, args.resolution), config,
+    result = train_on_dataset(args.data, _stack(args.rows, args.cols or args.rows, args.resolution, args.layers),
+                              config,
                               args.out, label=args.label, command=command, resume=args.resume,
                               progress=not args.quiet and sys.stderr.isatty(), tensorboard=args.tensorboard,
                               warn=lambda message: print(f"warning: {message}", file=sys.stderr))

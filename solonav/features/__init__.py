@@ -7,6 +7,7 @@ Layers are plug-ins registered by name in ``LAYERS``; a model's ``FeatureSpec`` 
 from solonav.features.grid import GridPose, LocalGrid
 from solonav.features.layers import (
     LAYERS,
+    ArrivalConflictLayer,
     FeatureInput,
     FeatureLayer,
     GoalDistanceLayer,
@@ -31,6 +32,7 @@ __all__ = [
     "DEFAULT_LAYERS",
     "FEATURE_VERSION",
     "LAYERS",
+    "ArrivalConflictLayer",
     "FeatureInput",
     "FeatureLayer",
     "FeatureSpec",

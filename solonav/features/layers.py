@@ -347,6 +347,48 @@ class SocialDistanceLayer(FeatureLayer):
         return out.reshape(1, *grid.shape).astype(np.float32)
 
 
+class ArrivalConflictLayer(FeatureLayer):
+    """Who will be at a cell when the robot gets there: phi = -clip(1 - gap / reach, 0, 1), range [-1, 0].
+
+    The robot is taken to reach each cell centre in a straight line at ``speed`` (arrival time t = distance /
+    speed); each tracked person moves on at their tracked velocity (constant velocity, what the safety check
+    assumes); ``gap`` is the smallest distance between the cell centre and any person over the arrival window
+    [t - ``window``, t + ``window``] (from 0), less ``radius`` (the robot's and a person's radii together). So -1
+    where a person's disc would overlap the robot's on arrival, 0 where everyone stays ``reach`` or more away. Unlike
+    the predicted-trajectory layer (equations 4-5), which marks a person's whole path whenever they pass, this says
+    *when*: the cell a person crosses now and the one they will cross as the robot arrives differ. Not one of the
+    paper's four layers; a model lists it in its spec by name (``solonav train --layers``).
+    """
+
+    name = "arrival_conflict"
+    channels = ("arrival_conflict",)
+
+    def __init__(self, speed: float = 1.0, window: float = 0.5, radius: float = 0.6, reach: float = 0.5) -> None:
+        self.speed = check_positive("arrival_conflict.speed", speed)
+        self.window = check_positive("arrival_conflict.window", window, allow_zero=True)
+        self.radius = check_positive("arrival_conflict.radius", radius, allow_zero=True)
+        self.reach = check_positive("arrival_conflict.reach", reach)
+
+    def config(self) -> dict[str, Any]:
+        return {"speed": self.speed, "window": self.window, "radius": self.radius, "reach": self.reach}
+
+    def compute(self, grid: LocalGrid, inputs: FeatureInput) -> np.ndarray:
+        out = np.zeros(grid.n_cells)
+        if len(inputs.people):
+            centers = inputs.cell_centers(grid)  # (C, 2)
+            arrival = np.sqrt(((centers - inputs.pose.position) ** 2).sum(-1)) / self.speed
+            start = np.maximum(arrival - self.window, 0.0)[:, None, None]
+            end = (arrival + self.window)[:, None, None]
+            first = inputs.people[None] + inputs.people_velocities[None] * start  # (C, N, 2): the window's ends
+            travel = inputs.people_velocities[None] * (end - start)
+            offset = centers[:, None, :] - first
+            length2 = (travel**2).sum(-1)
+            along = np.clip((offset * travel).sum(-1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+            distance = np.sqrt(((offset - along[..., None] * travel) ** 2).sum(-1)).min(axis=1)
+            out = -np.clip(1.0 - (distance - self.radius) / self.reach, 0.0, 1.0) + 0.0  # no negative zeros
+        return out.reshape(1, *grid.shape).astype(np.float32)
+
+
 LAYERS: Registry[type[FeatureLayer]] = Registry("feature layer")
 """Feature layers by name: the name a model's spec records and ``FeatureStack.from_spec`` looks up. A layer is
 registered under its class's ``name``; a new one is one class plus one ``LAYERS.register(MyLayer.name, MyLayer)``."""
@@ -354,3 +396,5 @@ LAYERS.register(GoalDistanceLayer.name, GoalDistanceLayer, description="distance
 LAYERS.register(ObstacleLayer.name, ObstacleLayer, description="LiDAR free / unknown / occupied, one-hot")
 LAYERS.register(PredictionLayer.name, PredictionLayer, description="people's predicted paths, [-clip, 0]")
 LAYERS.register(SocialDistanceLayer.name, SocialDistanceLayer, description="resilient social distance, [-alpha, 0]")
+LAYERS.register(ArrivalConflictLayer.name, ArrivalConflictLayer,
+                description="people where the robot would be on arrival (constant velocity), [-1, 0]")

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from solonav.features import (
+    ArrivalConflictLayer,
     FeatureInput,
     FeatureSpec,
     FeatureStack,
@@ -213,6 +214,46 @@ def test_person_on_top_of_the_robot_is_finite():
 
 
 # --- stack and spec --------------------------------------------------------------------------------------
+def _arrival(people, velocities) -> np.ndarray:
+    return ArrivalConflictLayer().compute(GRID3, inputs(people=np.array(people, float),
+                                                        people_velocities=np.array(velocities, float)))[0]
+
+
+def test_arrival_conflict_of_a_standing_person_by_hand():
+    # A person standing at (2, 0), radii 0.6 together, reach 0.5: the cell they stand in is -1; the cells 1 m from
+    # them (gap 0.4 m) -(1 - 0.4 / 0.5) = -0.2; the robot's row (2.24 m and more away) 0.
+    np.testing.assert_allclose(_arrival([[2.0, 0.0]], [[0.0, 0.0]]),
+                               [[-0.2, -1.0, -0.2], [0.0, -0.2, 0.0], [0.0, 0.0, 0.0]], atol=1e-6)
+
+
+def test_arrival_conflict_says_when_a_person_crosses():
+    """Two people on the same line x = 1 m, walking left at 1 m/s, 2 m apart. The robot reaches the centre cell
+    (1, 0) in 1 s, in the window [0.5, 1.5] s: the one starting at y = -1 is then at y = -0.5 .. 0.5, right there
+    (-1); the one starting at y = -3 is at -2.5 .. -1.5, 1.5 m off (0). The predicted-trajectory layer marks the
+    cell for both."""
+    near, far = _arrival([[1.0, -1.0]], [[0.0, 1.0]]), _arrival([[1.0, -3.0]], [[0.0, 1.0]])
+    assert near[1, 1] == -1.0 and far[1, 1] == 0.0
+    # Cell (1, 0), centre (1, 1): reached in sqrt(2) s; the near one is then at y = -0.09 .. 0.91, 0.09 m short.
+    assert near[1, 0] == -1.0
+    # Cell (1, 2), centre (1, -1): the near one has left, 0.91 m up at the window's start: gap 0.31 m.
+    assert near[1, 2] == pytest.approx(-(1 - (1 - 1 + math.sqrt(2) - 0.5 - 0.6) / 0.5), abs=1e-5)
+    # The far one reaches (1, -1) as the robot does (window 0.91 .. 1.91 s: y = -2.09 .. -1.09).
+    assert far[1, 2] == -1.0
+    path = PredictionLayer().compute(GRID3, inputs(people=np.array([[1.0, -3.0]]), people_velocities=np.array(
+        [[0.0, 1.0]])))[0]
+    assert path[1, 1] < 0  # its path crosses the centre cell, whenever the robot gets there
+
+
+def test_arrival_conflict_parameters_are_checked_and_recorded():
+    layer = ArrivalConflictLayer(speed=0.5, window=0.0, radius=0.0, reach=1.0)
+    assert ArrivalConflictLayer.from_config(layer.config()).config() == layer.config()
+    with pytest.raises(ConfigError, match="arrival_conflict.speed must be > 0, got 0"):
+        ArrivalConflictLayer(speed=0)
+    with pytest.raises(ConfigError, match="unknown parameter"):
+        ArrivalConflictLayer.from_config({"horizon": 3})
+    assert np.all(_arrival(np.zeros((0, 2)), np.zeros((0, 2))) == 0)
+
+
 def test_stack_order_and_spec_compatibility():
     stack = FeatureStack(GRID3)
     assert stack.channels == ("goal_distance", "free", "unknown", "occupied", "predicted_path", "social_distance")
@@ -271,6 +312,9 @@ def test_every_layer_is_finite_and_in_range_for_any_input(people, scan, waypoint
     np.testing.assert_array_equal(feats[1:4].sum(0), 1.0)
     assert feats[4].min() >= -3.0 and feats[4].max() <= 0
     assert feats[5].min() >= -0.25 and feats[5].max() <= 0
+    arrival = ArrivalConflictLayer().compute(grid, FeatureInput(GridPose(0.3, -0.2, yaw), heading,
+                                                                np.array([waypoint]), people=p, people_velocities=v))
+    assert np.all(np.isfinite(arrival)) and arrival.min() >= -1 and arrival.max() <= 0
 
 
 def test_obstacle_layer_and_safety_check_take_the_same_returns_of_a_scan():

@@ -77,7 +77,7 @@ def save_model(path: Path, stack: FeatureStack) -> Path:
 
 
 def test_the_built_in_layers_are_registered_under_their_own_names():
-    assert list(LAYERS) == sorted(DEFAULT_LAYERS)
+    assert list(LAYERS) == sorted([*DEFAULT_LAYERS, "arrival_conflict"])  # the paper's four and one of ours
     assert [layer.name for layer in default_layers()] == list(DEFAULT_LAYERS)
     for name in LAYERS:
         assert LAYERS[name].name == name and LAYERS.info(name)["description"]
@@ -181,7 +181,7 @@ def test_bad_layer_records_are_refused_by_name():
         LAYERS["social_distance"].from_config({"count_robot": "yes"})
     data = FeatureStack(GRID3).spec.to_dict()
     unknown = {**data, "layers": [*data["layers"], ["people_speed", ["people_speed"]]]}
-    with pytest.raises(ConfigError, match="unknown feature layer 'people_speed'; known: goal_distance, obstacles"):
+    with pytest.raises(ConfigError, match="unknown feature layer 'people_speed'; known: arrival_conflict, goal_dist"):
         FeatureStack.from_spec(FeatureSpec.from_dict(unknown))
     stray = {**data, "layer_config": {**data["layer_config"], "speed": {}}}
     with pytest.raises(ConfigError, match="layer_config must map the spec's layers"):

@@ -325,3 +325,22 @@ def test_eval_irl_command(tmp_path, small_dataset):
     unplayable = run_cli("eval-irl", "--model", str(tmp_path / "m.pt"), "--data", str(small_dataset),
                          "--label", "robot-caused")
     assert unplayable.returncode == 2 and "cannot be replayed" in unplayable.stderr
+
+
+def test_train_with_named_layers_records_them_and_the_planner_rebuilds_them(tmp_path, small_dataset):
+    layers = "goal_distance,obstacles,predicted_trajectories,social_distance,arrival_conflict"
+    run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "five.pt"), "--steps", "5", "--quiet",
+            "--layers", layers, check=True)
+    net, record = load_reward_model(tmp_path / "five.pt")
+    assert [name for name, _ in record["feature_spec"]["layers"]] == layers.split(",")
+    assert record["feature_spec"]["layer_config"]["arrival_conflict"] == {"speed": 1.0, "window": 0.5,
+                                                                          "radius": 0.6, "reach": 0.5}
+    assert net.config.in_channels == 7
+    from solonav.planning.local_planner import solo_policy
+
+    planner = solo_policy(tmp_path / "five.pt")
+    assert [layer.name for layer in planner.stack.layers] == layers.split(",")
+    bad = run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "x.pt"), "--layers",
+                  "goal_distance,speed")
+    assert bad.returncode == 2 and "unknown feature layer 'speed'; known: arrival_conflict" in bad.stderr
+    assert not (tmp_path / "x.pt").exists()
