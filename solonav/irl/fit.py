@@ -36,9 +36,11 @@ def train_on_dataset(data: str | Path, stack, config: TrainConfig, out: str | Pa
     With ``config.space_time`` the samples are timed (:func:`solonav.irl.timed.timed_samples`)."""
     dataset = DemoDataset.open(data)
     label = label.replace("-", "_")
-    samples = load_samples(dataset, stack, splits=("train", "val"), label=label)
+    splits = ("train", "val")
+    records = {split: dataset.episodes(split) for split in splits} if config.space_time else None  # read once
+    samples = load_samples(dataset, stack, splits=splits, label=label, records=records)
     if config.space_time:
-        samples = timed_samples(dataset, stack, samples)
+        samples = timed_samples(dataset, stack, samples, records)
     for problem in dataset.problems:
         if warn is not None:
             warn(f"skipped {problem}")

@@ -154,9 +154,12 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
 
 
 def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
-                 splits=("train", "val", "test"), frame: str = "goal",
-                 label: str = "svcr") -> dict[str, list[DemoSample]]:
+                 splits=("train", "val", "test"), frame: str = "goal", label: str = "svcr",
+                 records: dict[str, list] | None = None) -> dict[str, list[DemoSample]]:
     """Cut every episode of a DemoDataset into samples, per split (refused files are in ``dataset.problems``).
+
+    ``records``: the splits' episodes already read (``dataset.episodes(split)`` by split), so a caller that needs
+    them again reads each file once.
 
     ``label``: what ranks the samples (their ``svcr`` field): "svcr" (the paper's), "robot_caused" (as
     :func:`segment_episode`), or "operator": every sample gets its demonstrator's mean robot-caused rate over the
@@ -166,14 +169,14 @@ def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = 
     cut_label = "robot_caused" if label == "operator" else label
     out: dict[str, list[DemoSample]] = {}
     for split in splits:
-        records = dataset.episodes(split)
-        order = range(len(records))
+        episodes = records[split] if records is not None and split in records else dataset.episodes(split)
+        order = range(len(episodes))
         if cut_label == "robot_caused":  # one case after another, so its demonstrations share one cached replay
-            order = sorted(order, key=lambda k: episode_case(records[k]))
+            order = sorted(order, key=lambda k: episode_case(episodes[k]))
         replays = RobotFreeReplays(size=1)
-        cut = {k: segment_episode(records[k], stack, svcr_config, frame=frame, label=cut_label, replays=replays)
+        cut = {k: segment_episode(episodes[k], stack, svcr_config, frame=frame, label=cut_label, replays=replays)
                for k in order}
-        out[split] = [s for k in range(len(records)) for s in cut[k]]
+        out[split] = [s for k in range(len(episodes)) for s in cut[k]]
         if label == "operator":
             out[split] = operator_labels(out[split])
     return out

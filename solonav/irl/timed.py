@@ -49,17 +49,19 @@ def step_seconds(resolution: float, v_pref: float, time_step: float) -> tuple[in
     return every, every * time_step
 
 
-def timed_samples(dataset, stack: FeatureStack, samples: dict[str, list[DemoSample]]) -> dict[str, list[DemoSample]]:
+def timed_samples(dataset, stack: FeatureStack, samples: dict[str, list[DemoSample]],
+                  records: dict[str, list] | None = None) -> dict[str, list[DemoSample]]:
     """The timed version of every time-free sample of ``samples`` (per split, as :func:`load_samples` cut them on
     ``stack`` with ``frame="goal"``), in the same order; a segment whose timed path has fewer than 2 cells is left
-    out."""
+    out. ``records``: the splits' episodes already read (as :func:`load_samples` takes them)."""
     grid = stack.grid
     succ = space_time_mdp(grid.rows, grid.cols).successors()
     out: dict[str, list[DemoSample]] = {}
     for split, plain in samples.items():
         wanted = {(s.episode_id, s.t_start): s for s in plain}
         found: dict[tuple, DemoSample] = {}
-        for rec in dataset.episodes(split) if wanted else ():
+        episodes = records[split] if records is not None and split in records else dataset.episodes(split)
+        for rec in episodes if wanted else ():
             world = rec.meta.get("world", {})
             every, seconds = step_seconds(grid.resolution, float(world.get("robot", {}).get("v_pref", 1.0)),
                                           float(world.get("time_step", 0.25)))

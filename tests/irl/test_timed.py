@@ -176,3 +176,15 @@ def test_a_space_time_model_tells_the_planner_to_plan_in_space_time(tmp_path):
         save_reward_model(tmp_path / "odd.pt", net, spec, planner=planner)
         with pytest.raises(ConfigError, match=message):
             SoloPlanner.from_file(tmp_path / "odd.pt")
+
+
+def test_space_time_training_reads_each_episode_file_once(tmp_path, monkeypatch):
+    import solonav.sim.recording as recording
+
+    dataset = recorded_dataset(tmp_path)
+    reads = []
+    load = recording.load_episode
+    monkeypatch.setattr(recording, "load_episode", lambda path, *a, **k: reads.append(path) or load(path, *a, **k))
+    assert main(["train", "--data", str(dataset.root), "--out", str(tmp_path / "st.pt"), "--space-time",
+                 "--no-ranking", "--steps", "2", "--quiet"]) == 0
+    assert len(reads) == len(set(reads)) == 3
