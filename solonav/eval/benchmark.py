@@ -230,8 +230,11 @@ def _open_groups(config: BenchmarkConfig, out: Path, log: Callable[[str], None] 
                     raise ConfigError(f"method {key}: no weights at {weights}")
                 header = group_header(method, setting, scenario, config.split)
                 path = out / "episodes" / f"{scenario}__{setting}__{key}.jsonl"
-                if config.rerun_changed and stored_header(path) not in (None, header):
-                    log(f"{path.name}: its configuration changed (weights or options); running the group again")
+                stored = stored_header(path) if config.rerun_changed else None
+                if stored not in (None, header):
+                    changed = (sorted(k for k in {*stored, *header} if stored.get(k) != header.get(k))
+                               if isinstance(stored, dict) else ["header"])
+                    log(f"{path.name}: its configuration changed ({', '.join(changed)}); running the group again")
                     path.unlink()
                 groups.append((method, setting, scenario, GroupFile.open(path, header)))
     return groups

@@ -87,7 +87,8 @@ def test_rerun_changed_runs_again_only_the_groups_whose_configuration_changed(tm
     said = []
     again = run_benchmark(small(tmp_path, episodes=1, rerun_changed=True), log=said.append)
     assert again["episodes_run"] == 1 and again["episodes_reused"] == 1  # orca ran again, social force reused
-    assert any("circle_crossing__invisible__orca.jsonl: its configuration changed" in m for m in said)
+    assert "circle_crossing__invisible__orca.jsonl: its configuration changed (weights_sha256); running the group " \
+           "again" in said
     assert json.loads(_lines(group)[0])["header"]["weights_sha256"] != "0" * 64
 
 
