@@ -18,6 +18,9 @@ def register(sub) -> None:
     p.add_argument("--rows", type=int, default=3)
     p.add_argument("--cols", type=int, default=None)
     p.add_argument("--resolution", type=float, default=1.0, help="cell size (m); the paper trains 3x3 of 1 m")
+    p.add_argument("--behind", type=int, default=0,
+                   help="rows of the grid behind the robot (default 0: the paper's grid, all in front; e.g. --rows 61 "
+                        "--cols 61 --behind 30 centres the robot)")
     p.add_argument("--layers", default=None,
                    help="comma-separated feature layers by registered name, in order (default: the paper's four, "
                         "goal_distance,obstacles,predicted_trajectories,social_distance; e.g. add arrival_conflict)")
@@ -105,18 +108,20 @@ def _label_argument(parser: argparse.ArgumentParser, what: str) -> None:
                              "operator's quality (each demonstrator's mean robot-caused rate over the split)")
 
 
-def _stack(rows: int, cols: int, resolution: float, layers: str | None = None):
-    """The feature stack on a rows x cols grid: the default layers, or those ``layers`` names (each by its
-    registered name, with its default parameters; an unknown name is refused, listing the known ones)."""
+def _stack(rows: int, cols: int, resolution: float, layers: str | None = None, behind: int = 0):
+    """The feature stack on a rows x cols grid (``behind`` of its rows behind the robot): the default layers, or
+    those ``layers`` names (each by its registered name, with its default parameters; an unknown name is refused,
+    listing the known ones)."""
     from solonav.features import FeatureStack, LocalGrid
     from solonav.features.layers import LAYERS
 
+    grid = LocalGrid(rows, cols, resolution, behind)
     if layers is None:
-        return FeatureStack(LocalGrid(rows, cols, resolution))
+        return FeatureStack(grid)
     names = [name.strip() for name in layers.split(",") if name.strip()]
     if not names:
         raise ConfigError(f"--layers must name at least one feature layer, got {layers!r}")
-    return FeatureStack(LocalGrid(rows, cols, resolution), [LAYERS[name]() for name in names])
+    return FeatureStack(grid, [LAYERS[name]() for name in names])
 
 
 def _hidden(text: str) -> tuple[int, ...]:
@@ -141,7 +146,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                          ranking_gradient=args.ranking_gradient, checkpoint_every=args.checkpoint_every,
                          space_time=args.space_time)
     command = "solonav " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
-    result = train_on_dataset(args.data, _stack(args.rows, args.cols or args.rows, args.resolution, args.layers),
+    result = train_on_dataset(args.data, _stack(args.rows, args.cols or args.rows, args.resolution, args.layers,
+                                                     args.behind),
                               config,
                               args.out, label=args.label, command=command, resume=args.resume,
                               progress=not args.quiet and sys.stderr.isatty(), tensorboard=args.tensorboard,

@@ -1,8 +1,9 @@
 """The local grid: H x W square cells in front of the robot, in the robot's (or planner's) frame.
 
 Frame: x forward, y to the left (ROS convention), origin at the robot. The robot sits in the centre of the
-bottom-centre cell, (row H - 1, column W // 2), facing "up" (toward row 0). Cell (i, j) has its centre at
-x = (H - 1 - i) * res, y = (W // 2 - j) * res. The grid's orientation in the world is ``GridPose.yaw``: the
+bottom-centre cell, (row H - 1, column W // 2), facing "up" (toward row 0); with ``behind`` = B > 0 the grid
+also covers B rows behind the robot, which then sits in row R = H - 1 - B. Cell (i, j) has its centre at
+x = (R - i) * res, y = (W // 2 - j) * res. The grid's orientation in the world is ``GridPose.yaw``: the
 robot's heading, or for a holonomic robot whichever direction the planner chooses (e.g. toward its next waypoint).
 """
 
@@ -47,11 +48,13 @@ class GridPose:
 
 @dataclass(frozen=True)
 class LocalGrid:
-    """Grid geometry: ``rows`` x ``cols`` cells of ``resolution`` metres."""
+    """Grid geometry: ``rows`` x ``cols`` cells of ``resolution`` metres, ``behind`` of the rows behind the robot
+    (0, the paper's grid: all in front)."""
 
     rows: int = 3
     cols: int = 3
     resolution: float = 1.0
+    behind: int = 0
 
     def __post_init__(self) -> None:
         for name in ("rows", "cols"):
@@ -59,6 +62,14 @@ class LocalGrid:
             if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < 1:
                 raise ConfigError(f"grid.{name} must be a positive integer, got {value!r}")
         check_positive("grid.resolution", self.resolution)
+        behind = self.behind
+        if not isinstance(behind, int | np.integer) or isinstance(behind, bool) or not 0 <= behind < self.rows:
+            raise ConfigError(f"grid.behind must be an integer from 0 to rows - 1 = {self.rows - 1}, got {behind!r}")
+
+    @property
+    def robot_row(self) -> int:
+        """The robot's row: the bottom one, or ``behind`` rows above it."""
+        return self.rows - 1 - self.behind
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -70,7 +81,7 @@ class LocalGrid:
 
     @property
     def robot_cell(self) -> tuple[int, int]:
-        return (self.rows - 1, self.cols // 2)
+        return (self.robot_row, self.cols // 2)
 
     @property
     def robot_state(self) -> int:
@@ -80,7 +91,7 @@ class LocalGrid:
 
     def extent(self) -> float:
         """The largest distance from the robot to any cell corner (m): how far a beam can matter."""
-        forward = (self.rows - 0.5) * self.resolution
+        forward = (max(self.robot_row, self.behind) + 0.5) * self.resolution
         side = (max(self.cols // 2, self.cols - 1 - self.cols // 2) + 0.5) * self.resolution
         return math.hypot(forward, side)
 
@@ -90,14 +101,14 @@ class LocalGrid:
 
     def __getstate__(self) -> dict:
         """Pickle (and copy) the geometry only: the cell centres are rebuilt, read-only, on first use."""
-        return {"rows": self.rows, "cols": self.cols, "resolution": self.resolution}
+        return {"rows": self.rows, "cols": self.cols, "resolution": self.resolution, "behind": self.behind}
 
     @cached_property
     def _cell_centers(self) -> np.ndarray:
         # Kept on the instance (cached_property writes its __dict__, which frozen allows): no module-level cache.
         i, j = np.meshgrid(np.arange(self.rows), np.arange(self.cols), indexing="ij")
         res = float(self.resolution)
-        out = np.stack([(self.rows - 1 - i) * res, (self.cols // 2 - j) * res], axis=-1)
+        out = np.stack([(self.robot_row - i) * res, (self.cols // 2 - j) * res], axis=-1)
         out.setflags(write=False)
         return out
 
@@ -108,7 +119,7 @@ class LocalGrid:
         """Grid-frame points (..., 2) to integer (row, col) (..., 2); cells off the grid are returned as well."""
         scaled = np.floor(np.asarray(local, dtype=float) / self.resolution + 0.5)
         out = np.empty(scaled.shape, dtype=np.int64)
-        np.subtract(self.rows - 1, scaled[..., 0], out=out[..., 0], casting="unsafe")
+        np.subtract(self.robot_row, scaled[..., 0], out=out[..., 0], casting="unsafe")
         np.subtract(self.cols // 2, scaled[..., 1], out=out[..., 1], casting="unsafe")
         return out
 
@@ -117,7 +128,7 @@ class LocalGrid:
 
     def cell_to_local(self, cells: np.ndarray) -> np.ndarray:
         cells = np.asarray(cells)
-        return np.stack([(self.rows - 1 - cells[..., 0]) * self.resolution,
+        return np.stack([(self.robot_row - cells[..., 0]) * self.resolution,
                          (self.cols // 2 - cells[..., 1]) * self.resolution], axis=-1).astype(float)
 
     def cell_to_world(self, cells: np.ndarray, pose: GridPose) -> np.ndarray:

@@ -66,13 +66,14 @@ class LayerSpec:
 @dataclass(frozen=True)
 class FeatureSpec:
     """What a model was trained on: the feature version, the layers (names, channels, parameters) in order, the
-    grid."""
+    grid (``behind``: its rows behind the robot; recorded only when not 0, so the paper's grid reads as before)."""
 
     version: int
     layers: tuple[LayerSpec, ...]
     rows: int
     cols: int
     resolution: float
+    behind: int = 0
 
     @property
     def channels(self) -> tuple[str, ...]:
@@ -80,12 +81,15 @@ class FeatureSpec:
 
     @property
     def grid(self) -> LocalGrid:
-        return LocalGrid(self.rows, self.cols, self.resolution)
+        return LocalGrid(self.rows, self.cols, self.resolution, self.behind)
 
     def to_dict(self) -> dict:
-        return {"version": self.version, "layers": [[la.name, list(la.channels)] for la in self.layers],
+        data = {"version": self.version, "layers": [[la.name, list(la.channels)] for la in self.layers],
                 "rows": self.rows, "cols": self.cols, "resolution": self.resolution,
                 "layer_config": {la.name: la.params for la in self.layers if la.params_json is not None}}
+        if self.behind:
+            data["behind"] = self.behind
+        return data
 
     @staticmethod
     def from_dict(data: dict) -> FeatureSpec:
@@ -98,8 +102,11 @@ class FeatureSpec:
             layers = tuple(LayerSpec(str(name), tuple(str(c) for c in chans),
                                      _canonical(name, config[name]) if name in config else None)
                            for name, chans in data["layers"])
+            behind = data.get("behind", 0)
+            if not isinstance(behind, int) or isinstance(behind, bool):
+                raise ValueError(f"behind must be a whole number of rows, got {behind!r}")
             return FeatureSpec(int(data["version"]), layers, int(data["rows"]), int(data["cols"]),
-                               float(data["resolution"]))
+                               float(data["resolution"]), behind)
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f"malformed feature spec {data!r}: {exc}") from None
 
@@ -121,6 +128,8 @@ class FeatureSpec:
             problems.append(f"grid {other.rows}x{other.cols} vs {self.rows}x{self.cols}")
         if abs(self.resolution - other.resolution) > 1e-9:
             problems.append(f"resolution {other.resolution} m vs {self.resolution} m")
+        if self.behind != other.behind:
+            problems.append(f"rows behind the robot {other.behind} vs {self.behind}")
         if problems:
             raise ConfigError(f"the {what} does not match the {against}: " + "; ".join(problems)
                               + f" ({what} vs {against})")
@@ -161,7 +170,7 @@ class FeatureStack:
     @property
     def spec(self) -> FeatureSpec:
         return FeatureSpec(FEATURE_VERSION, tuple(LayerSpec.of(layer) for layer in self.layers),
-                           self.grid.rows, self.grid.cols, float(self.grid.resolution))
+                           self.grid.rows, self.grid.cols, float(self.grid.resolution), self.grid.behind)
 
     @property
     def channels(self) -> tuple[str, ...]:

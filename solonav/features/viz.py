@@ -34,7 +34,7 @@ def plot_feature_maps(phi: np.ndarray, spec: FeatureSpec, path: str | Path, *, r
     rows = math.ceil(len(panels) / cols)
     fig = Figure(figsize=(3.2 * cols, 3.0 * rows + 0.4), dpi=110)
     FigureCanvasAgg(fig)
-    robot = (spec.rows - 1, spec.cols // 2)
+    robot = spec.grid.robot_cell
     extent = (-0.5, spec.cols - 0.5, spec.rows - 0.5, -0.5)
     for k, (name, data) in enumerate(panels):
         ax = fig.add_subplot(rows, cols, k + 1)

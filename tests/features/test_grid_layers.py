@@ -38,7 +38,8 @@ def inputs(**kw) -> FeatureInput:
 
 # --- grid ------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("grid", [LocalGrid(3, 3, 1.0), LocalGrid(3, 3, 0.6), LocalGrid(31, 31, 0.1),
-                                  LocalGrid(64, 64, 0.05), LocalGrid(5, 8, 0.25)])
+                                  LocalGrid(64, 64, 0.05), LocalGrid(5, 8, 0.25), LocalGrid(5, 3, 1.0, behind=2),
+                                  LocalGrid(61, 61, 0.1, behind=30)])
 def test_cell_world_round_trip(grid):
     pose = GridPose(1.5, -2.0, 0.7)
     cells = np.stack(np.meshgrid(np.arange(grid.rows), np.arange(grid.cols), indexing="ij"), -1).reshape(-1, 2)
@@ -59,7 +60,23 @@ def test_robot_cell_and_cell_centres_by_hand():
     np.testing.assert_allclose(GRID3.cell_centers_world(GridPose(0, 0, math.pi / 2))[0, 0], [-1.0, 2.0], atol=1e-12)
 
 
+def test_a_grid_with_rows_behind_the_robot_by_hand():
+    grid = LocalGrid(3, 3, 1.0, behind=1)  # the robot in the middle cell
+    assert grid.robot_cell == (1, 1) and grid.robot_state == 4
+    centers = grid.cell_centers_local()
+    np.testing.assert_allclose(centers[1, 1], [0.0, 0.0])
+    np.testing.assert_allclose(centers[0, 0], [1.0, 1.0])  # ahead, left
+    np.testing.assert_allclose(centers[2, 2], [-1.0, -1.0])  # behind, right
+    assert grid.extent() == pytest.approx(math.hypot(1.5, 1.5))
+    np.testing.assert_array_equal(grid.local_to_cell(np.array([[-0.9, 0.0], [0.0, 0.0], [1.2, -0.6]])),
+                                  [[2, 1], [1, 1], [0, 2]])
+    assert LocalGrid(3, 3, 1.0, behind=0) == GRID3
+
+
 def test_bad_grid_config():
+    for behind in (3, -1, True, 0.5):
+        with pytest.raises(ConfigError, match=r"grid.behind must be an integer from 0 to rows - 1 = 2, got"):
+            LocalGrid(3, 3, 1.0, behind=behind)
     with pytest.raises(ConfigError, match="grid.rows"):
         LocalGrid(0, 3, 1.0)
     with pytest.raises(ConfigError, match="grid.resolution"):
@@ -264,6 +281,14 @@ def test_stack_order_and_spec_compatibility():
         spec.check_compatible(FeatureStack(LocalGrid(31, 31, 0.1)).spec)
     with pytest.raises(ConfigError, match="channels"):
         spec.check_compatible(FeatureStack(GRID3, [GoalDistanceLayer()]).spec)
+    # Rows behind the robot are recorded (only when there are any, so the paper's grid reads as before) and checked.
+    assert "behind" not in spec.to_dict()
+    around = FeatureStack(LocalGrid(3, 3, 1.0, behind=1)).spec
+    assert around.to_dict()["behind"] == 1 and FeatureSpec.from_dict(around.to_dict()).grid.robot_cell == (1, 1)
+    with pytest.raises(ConfigError, match="rows behind the robot 1 vs 0"):
+        spec.check_compatible(around)
+    with pytest.raises(ConfigError, match="behind must be a whole number of rows, got 'x'"):
+        FeatureSpec.from_dict({**around.to_dict(), "behind": "x"})
 
 
 def test_inputs_from_a_simulator_observation():

@@ -344,3 +344,22 @@ def test_train_with_named_layers_records_them_and_the_planner_rebuilds_them(tmp_
                   "goal_distance,speed")
     assert bad.returncode == 2 and "unknown feature layer 'speed'; known: arrival_conflict" in bad.stderr
     assert not (tmp_path / "x.pt").exists()
+
+
+def test_train_on_a_grid_around_the_robot_and_plan_with_it(tmp_path, small_dataset):
+    """--behind puts rows of the grid behind the robot: the model records them, the planner rebuilds that grid and
+    plans from the robot's cell, now inside the grid."""
+    run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "around.pt"), "--steps", "5", "--quiet",
+            "--rows", "5", "--cols", "5", "--behind", "2", check=True)
+    _, record = load_reward_model(tmp_path / "around.pt")
+    assert record["feature_spec"]["behind"] == 2
+    from solonav.eval.runner import EpisodeSpec, run_episode
+    from solonav.planning.local_planner import solo_policy
+    from solonav.sim.world import World
+
+    planner = solo_policy(tmp_path / "around.pt")
+    assert planner.grid.robot_cell == (2, 2)
+    result = run_episode(World(), planner, EpisodeSpec("circle_crossing", "val", 0))
+    assert result.metrics.steps > 10 and planner.last.plan.path[0] == (2, 2)
+    bad = run_cli("train", "--data", str(small_dataset), "--out", str(tmp_path / "x.pt"), "--behind", "3")
+    assert bad.returncode == 2 and "grid.behind must be an integer from 0 to rows - 1 = 2, got 3" in bad.stderr
