@@ -10,7 +10,7 @@ robot's heading, or for a holonomic robot whichever direction the planner choose
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 
 import numpy as np
@@ -101,7 +101,7 @@ class LocalGrid:
 
     def __getstate__(self) -> dict:
         """Pickle (and copy) the geometry only: the cell centres are rebuilt, read-only, on first use."""
-        return {"rows": self.rows, "cols": self.cols, "resolution": self.resolution, "behind": self.behind}
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @cached_property
     def _cell_centers(self) -> np.ndarray:

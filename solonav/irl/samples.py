@@ -153,6 +153,11 @@ def segment_episode(record: EpisodeRecord, stack: FeatureStack, svcr_config: SVC
     return samples
 
 
+def split_episodes(dataset, split: str, records: dict[str, list] | None = None) -> list:
+    """The episodes of ``split``: from ``records`` (read before, by split) when it holds them, else read now."""
+    return records[split] if records is not None and split in records else dataset.episodes(split)
+
+
 def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = None, *,
                  splits=("train", "val", "test"), frame: str = "goal", label: str = "svcr",
                  records: dict[str, list] | None = None) -> dict[str, list[DemoSample]]:
@@ -169,7 +174,7 @@ def load_samples(dataset, stack: FeatureStack, svcr_config: SVCRConfig | None = 
     cut_label = "robot_caused" if label == "operator" else label
     out: dict[str, list[DemoSample]] = {}
     for split in splits:
-        episodes = records[split] if records is not None and split in records else dataset.episodes(split)
+        episodes = split_episodes(dataset, split, records)
         order = range(len(episodes))
         if cut_label == "robot_caused":  # one case after another, so its demonstrations share one cached replay
             order = sorted(order, key=lambda k: episode_case(episodes[k]))

@@ -23,7 +23,7 @@ import torch
 
 from solonav.features import FeatureStack
 from solonav.features.grid import grid_segments
-from solonav.irl.samples import DemoSample, segment_inputs
+from solonav.irl.samples import DemoSample, segment_inputs, split_episodes
 from solonav.mdp import GridMDP
 from solonav.mdp.space_time import timed_path_log_likelihoods, timed_path_returns
 from solonav.utils.validation import ConfigError
@@ -60,8 +60,7 @@ def timed_samples(dataset, stack: FeatureStack, samples: dict[str, list[DemoSamp
     for split, plain in samples.items():
         wanted = {(s.episode_id, s.t_start): s for s in plain}
         found: dict[tuple, DemoSample] = {}
-        episodes = records[split] if records is not None and split in records else dataset.episodes(split)
-        for rec in episodes if wanted else ():
+        for rec in split_episodes(dataset, split, records) if wanted else ():
             world = rec.meta.get("world", {})
             every, seconds = step_seconds(grid.resolution, float(world.get("robot", {}).get("v_pref", 1.0)),
                                           float(world.get("time_step", 0.25)))
