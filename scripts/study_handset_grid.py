@@ -21,8 +21,8 @@ from solonav.eval.runner import EpisodeSpec, run_episodes
 from solonav.eval.tables import fmt
 from solonav.features import FeatureStack, LocalGrid
 from solonav.features.layers import LAYERS
-from solonav.planning.handset import LinearCost
-from solonav.planning.local_planner import LocalPlannerConfig, SoloPlanner, with_options
+from solonav.planning.handset import handset_policy
+from solonav.planning.local_planner import SoloPlanner
 
 LAYER_NAMES = ("goal_distance", "obstacles", "predicted_trajectories", "social_distance", "arrival_conflict")
 BASE_WEIGHTS = {"goal_distance": 1.0, "free": 0.0, "unknown": 1.0, "occupied": 0.5, "predicted_path": 0.0,
@@ -32,8 +32,7 @@ BASE_WEIGHTS = {"goal_distance": 1.0, "free": 0.0, "unknown": 1.0, "occupied": 0
 def planner(weights: dict, grid: LocalGrid, safety: bool) -> SoloPlanner:
     """The SoLo planner on the hand-set cost ``weights`` (over BASE_WEIGHTS) of the five layers on ``grid``."""
     spec = FeatureStack(grid, [LAYERS[name]() for name in LAYER_NAMES]).spec
-    cost = LinearCost({**BASE_WEIGHTS, **weights}, spec.channels)
-    return SoloPlanner(None, spec, with_options(LocalPlannerConfig(), safety), name="handset-grid", reward_fn=cost)
+    return handset_policy({**BASE_WEIGHTS, **weights}, safety, spec=spec)
 
 
 def main() -> int:

@@ -92,13 +92,15 @@ class LinearCost:
 
 
 def handset_policy(weights: Sequence[float] | Mapping[str, float] | None = None, safety: bool = True,
-                   config: LocalPlannerConfig | None = None, objective: str | None = None) -> SoloPlanner:
+                   config: LocalPlannerConfig | None = None, objective: str | None = None,
+                   spec: FeatureSpec | None = None) -> SoloPlanner:
     """The ``solo-handset`` policy: the SoLo planner on :class:`LinearCost` (``DEFAULT_WEIGHTS`` unless given).
 
     ``safety=False`` switches the safety check off (``--no-safety``) and ``objective`` picks the planning objective
-    (``--objective``), as for the solo policies.
+    (``--objective``), as for the solo policies. ``spec``: other layers or another grid than the shipped T-DIRL
+    model's (the weights must then name its channels; scripts/study_handset_grid.py).
     """
-    spec = handset_spec()
+    spec = spec or handset_spec()
     cost = LinearCost(DEFAULT_WEIGHTS if weights is None else weights, spec.channels)
     return SoloPlanner(None, spec, with_options(config, safety, objective), name="solo-handset", reward_fn=cost)
 
