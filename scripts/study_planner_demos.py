@@ -1,0 +1,126 @@
+"""Can the IRL recover a cost that is known? The hand-set planner as demonstrator, and MEDIRL's view of its paths.
+
+    python scripts/study_planner_demos.py collect OUT --rows 31 --behind 15 --resolution 0.2 \
+        --planner '{"lookahead": 1.2, "diagonals": true, "step_cost": 0.25}' --kp 4 \
+        --variant 'a0={}' --variant 'a8={"arrival_conflict": -8}' --variant 'a8_free={"arrival_conflict": -8}:free' \
+        [--episodes 60] [--invisible]
+    solonav train --data OUT/demos --rows 31 --cols 31 --behind 15 --resolution 0.2 \
+        --layers goal_distance,obstacles,predicted_trajectories,social_distance,arrival_conflict --out M.pt
+    python scripts/study_planner_demos.py likelihood OUT --rows 31 --behind 15 --resolution 0.2 \
+        --arrival 0,-2,-8,-32 --scale 1,3
+
+``collect`` records each variant (a hand-set cost over study_handset_grid.py's base weights; ``:free`` without the
+safety check) on the first EPISODES training cases of circle crossing into OUT/demos, a dataset ``solonav train``
+reads. ``likelihood`` prints the mean log-likelihood, under MEDIRL's model (the features at a grid's entry, the cell
+path to its exit, soft value iteration over the path's own number of moves), of each variant's training samples
+for the hand-set reward ``scale * (goal 1, unknown 1, occupied 0.5, arrival A)``: the weight that explains the
+demonstrators' paths best is the one MEDIRL is drawn to. For docs/planning.md, "What the learning sees".
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from study_handset_grid import BASE_WEIGHTS, LAYER_NAMES, add_planner_arguments, planner, planner_from_args  # noqa: E402
+
+from solonav.demos.collect import episode_id  # noqa: E402
+from solonav.features import FeatureStack  # noqa: E402
+from solonav.features.layers import LAYERS  # noqa: E402
+from solonav.irl.medirl import SampleBatch, path_log_likelihoods  # noqa: E402
+from solonav.irl.samples import load_samples  # noqa: E402
+from solonav.mdp import GridMDP  # noqa: E402
+from solonav.planning.handset import LinearCost  # noqa: E402
+from solonav.sim.recording import DemoDataset, assign_split, record_episode  # noqa: E402
+from solonav.sim.scenarios import make_scene  # noqa: E402
+from solonav.sim.world import World, scenario_world_config  # noqa: E402
+from solonav.utils.workers import worker_pool  # noqa: E402
+
+SCENARIO = "circle_crossing"
+
+
+def parse_variant(text: str) -> tuple[str, dict, bool]:
+    """``NAME=WEIGHTS_JSON`` (the check on) or ``NAME=WEIGHTS_JSON:free`` (off)."""
+    name, _, rest = text.partition("=")
+    safety = not rest.endswith(":free")
+    weights = json.loads(rest.removesuffix(":free") or "{}")
+    if not name or not isinstance(weights, dict):
+        raise SystemExit(f"--variant must be NAME=WEIGHTS_JSON[:free], got {text!r}")
+    return name, weights, safety
+
+
+def record_case(job: tuple) -> tuple:
+    """One episode of one variant: (record, dataset split)."""
+    name, weights, safety, grid, config, index, visible = job
+    world_config = scenario_world_config(SCENARIO)
+    world_config = dataclasses.replace(world_config, robot=dataclasses.replace(world_config.robot, visible=visible))
+    scene = make_scene(SCENARIO, "train", index)
+    meta = {"name": name, "weights": weights, "safety": safety, "grid": dataclasses.asdict(grid),
+            "planner": json.loads(json.dumps(dataclasses.asdict(config), default=str))}
+    record = record_episode(World(world_config), planner(weights, grid, safety, config), scene,
+                            episode_id=episode_id(name, SCENARIO, "train", index), demonstrator=meta,
+                            scenario=SCENARIO, split="train", index=index, known_map=True)
+    split = assign_split(int(scene.seed), 0)
+    record.meta.update(scenario_options={}, robot_visible=visible, dataset_split=split)
+    return record, split
+
+
+def collect(args: argparse.Namespace) -> None:
+    _, grid, config = planner_from_args(args)
+    variants = [parse_variant(v) for v in args.variant]
+    jobs = [(name, weights, safety, grid, config, i, not args.invisible) for name, weights, safety in variants
+            for i in range(args.episodes)]
+    dataset = DemoDataset.open(Path(args.out) / "demos", create=True)
+    with worker_pool(args.workers) as pool:
+        for record, split in pool.imap(record_case, jobs, chunksize=4):
+            dataset.add(record, split)
+    print(f"{len(jobs)} episodes into {Path(args.out) / 'demos'}")
+
+
+def likelihood(args: argparse.Namespace) -> None:
+    _, grid, _ = planner_from_args(args)
+    stack = FeatureStack(grid, [LAYERS[name]() for name in LAYER_NAMES])
+    samples = load_samples(DemoDataset.open(Path(args.out) / "demos"), stack, splits=("train",))["train"]
+    batch = SampleBatch.from_samples(samples)
+    mdp = GridMDP(grid.rows, grid.cols)
+    names = sorted({s.demonstrator for s in samples})
+    print(f"{len(samples)} training samples; mean log-likelihood of each demonstrator's paths")
+    print("| arrival weight | scale | " + " | ".join(names) + " |")
+    print("|---|---|" + "---|" * len(names))
+    for arrival in (float(a) for a in args.arrival.split(",")):
+        cost = LinearCost({**BASE_WEIGHTS, "arrival_conflict": arrival}, stack.spec.channels)
+        maps = np.stack([cost(s.features) for s in samples])
+        for scale in (float(s) for s in args.scale.split(",")):
+            ll = path_log_likelihoods(mdp, torch.from_numpy(maps * scale), batch).numpy()
+            means = [ll[[s.demonstrator == name for s in samples]].mean() for name in names]
+            print(f"| {arrival:g} | {scale:g} | " + " | ".join(f"{m:.1f}" for m in means) + " |")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in ("collect", "likelihood"):
+        p = sub.add_parser(name)
+        p.add_argument("out", help="study folder (its dataset is OUT/demos)")
+        add_planner_arguments(p)
+    sub.choices["collect"].add_argument("--variant", action="append", required=True,
+                                        help="NAME=WEIGHTS_JSON[:free] (repeatable)")
+    sub.choices["collect"].add_argument("--episodes", type=int, default=60)
+    sub.choices["collect"].add_argument("--invisible", action="store_true")
+    sub.choices["collect"].add_argument("--workers", type=int, default=2)
+    sub.choices["likelihood"].add_argument("--arrival", default="0,-2,-8,-32")
+    sub.choices["likelihood"].add_argument("--scale", default="1,3")
+    args = parser.parse_args()
+    collect(args) if args.command == "collect" else likelihood(args)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
