@@ -44,6 +44,7 @@ from solonav.sim.world import World, scenario_world_config  # noqa: E402
 from solonav.utils.workers import worker_pool  # noqa: E402
 
 SCENARIO = "circle_crossing"
+EARLY = 5  # path cells after the start counted as "the first second" (1 m at 0.2 m cells)
 
 
 def parse_variant(text: str) -> tuple[str, dict, bool]:
@@ -91,7 +92,18 @@ def likelihood(args: argparse.Namespace) -> None:
     batch = SampleBatch.from_samples(samples)
     mdp = GridMDP(grid.rows, grid.cols)
     names = sorted({s.demonstrator for s in samples})
-    print(f"{len(samples)} training samples; mean log-likelihood of each demonstrator's paths")
+    channel = stack.spec.channels.index("arrival_conflict")
+    print(f"{len(samples)} training samples; conflict cells (arrival_conflict at the grid's entry) on the paths")
+    print("| demonstrator | samples | path cells 1-5 | path cells 6- | whole grid |")
+    print("|---|---|---|---|---|")
+    for name in names:
+        own = [s for s in samples if s.demonstrator == name]
+        conflict = [s.features[channel].reshape(-1)[s.path] < -0.5 for s in own]
+        early = np.mean([c[1:1 + EARLY].mean() for c in conflict if len(c) > 1])
+        late = np.mean([c[1 + EARLY:].mean() for c in conflict if len(c) > 1 + EARLY])
+        grid_share = np.mean([(s.features[channel] < -0.5).mean() for s in own])
+        print(f"| {name} | {len(own)} | {early:.3f} | {late:.3f} | {grid_share:.3f} |")
+    print("\nmean log-likelihood of each demonstrator's paths under the hand-set reward")
     print("| arrival weight | scale | " + " | ".join(names) + " |")
     print("|---|---|" + "---|" * len(names))
     for arrival in (float(a) for a in args.arrival.split(",")):
