@@ -10,11 +10,13 @@
         --arrival 0,-2,-8,-32 --scale 1,3
 
 ``collect`` records each variant (a hand-set cost over study_handset_grid.py's base weights; ``:free`` without the
-safety check) on the first EPISODES training cases of circle crossing into OUT/demos, a dataset ``solonav train``
-reads. ``likelihood`` prints the mean log-likelihood, under MEDIRL's model (the features at a grid's entry, the cell
-path to its exit, soft value iteration over the path's own number of moves), of each variant's training samples
-for the hand-set reward ``scale * (goal 1, unknown 1, occupied 0.5, arrival A)``: the weight that explains the
-demonstrators' paths best is the one MEDIRL is drawn to. For docs/planning.md, "What the learning sees".
+safety check; ``:committed`` without it and without replanning inside a grid, :class:`CommittedPlanner`) on the
+first EPISODES training cases of circle crossing into OUT/demos, a dataset ``solonav train`` reads.
+``likelihood`` prints, per variant, the share of conflict cells along its paths, and the mean log-likelihood of
+its training samples under MEDIRL's model (the features at a grid's entry, the cell path to its exit, soft value
+iteration over the path's own number of moves) for the hand-set reward ``scale * (goal 1, unknown 1, occupied
+0.5, arrival A)``: the weight that explains the demonstrators' paths best is the one MEDIRL is drawn to.
+For docs/planning.md, "What the learning sees".
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from study_handset_grid import BASE_WEIGHTS, LAYER_NAMES, add_planner_arguments,
 from solonav.demos.collect import episode_id  # noqa: E402
 from solonav.features import FeatureStack  # noqa: E402
 from solonav.features.layers import LAYERS  # noqa: E402
+from solonav.features.stack import inputs_from_observation  # noqa: E402
 from solonav.irl.medirl import SampleBatch, path_log_likelihoods  # noqa: E402
 from solonav.irl.samples import load_samples  # noqa: E402
 from solonav.mdp import GridMDP  # noqa: E402
@@ -47,25 +50,65 @@ SCENARIO = "circle_crossing"
 EARLY = 5  # path cells after the start counted as "the first second" (1 m at 0.2 m cells)
 
 
-def parse_variant(text: str) -> tuple[str, dict, bool]:
-    """``NAME=WEIGHTS_JSON`` (the check on) or ``NAME=WEIGHTS_JSON:free`` (off)."""
+MODES = ("check", "free", "committed")
+
+
+def parse_variant(text: str) -> tuple[str, dict, str]:
+    """``NAME=WEIGHTS_JSON`` (the check on), ``NAME=WEIGHTS_JSON:free`` (off) or ``...:committed`` (off, and each
+    plan followed to the grid's edge: :class:`CommittedPlanner`)."""
     name, _, rest = text.partition("=")
-    safety = not rest.endswith(":free")
-    weights = json.loads(rest.removesuffix(":free") or "{}")
+    body, _, mode = rest.rpartition(":") if rest.endswith((":free", ":committed")) else (rest, "", "check")
+    weights = json.loads(body or "{}")
     if not name or not isinstance(weights, dict):
-        raise SystemExit(f"--variant must be NAME=WEIGHTS_JSON[:free], got {text!r}")
-    return name, weights, safety
+        raise SystemExit(f"--variant must be NAME=WEIGHTS_JSON[:free|:committed], got {text!r}")
+    return name, weights, mode
+
+
+class CommittedPlanner:
+    """The hand-set planner without replanning: it plans once where it enters a grid (placed as the training cuts
+    samples: at the robot, facing the goal) and follows that cell path until it leaves the grid. Its cell paths are
+    what a time-free reward on one map can explain, so MEDIRL should recover its cost (a control for the study)."""
+
+    FOLLOW = 2  # cells ahead of the nearest path cell that the controller steers at
+
+    def __init__(self, weights: dict, grid, config) -> None:
+        self.inner = planner(weights, grid, False, config)
+        self.name, self.grid = "committed", grid
+        self.plan_cells: np.ndarray | None = None
+        self.pose = None
+
+    def reset(self, info) -> None:
+        self.inner.reset(info)
+        self.plan_cells = None
+
+    def act(self, observation):
+        robot = observation.robot
+        if self.plan_cells is None or not self.grid.inside(self.grid.world_to_cell(robot.position[None], self.pose))[0]:
+            yaw = float(np.arctan2(*(robot.goal - robot.position)[::-1]))
+            inputs = inputs_from_observation(observation, yaw=yaw)
+            _, _, plan = self.inner.plan(inputs, robot.goal, robot.v_pref)
+            self.pose = inputs.pose
+            cells = np.array(plan.path, dtype=float)
+            beyond = cells[-1] + (cells[-1] - cells[-2] if len(cells) > 1 else np.array([-1.0, 0.0])) * 2
+            self.plan_cells = self.grid.cell_to_world(np.vstack([cells, beyond]), self.pose)  # out past its exit
+            self.progress = 0
+        ahead = np.linalg.norm(self.plan_cells[self.progress:] - robot.position, axis=1)
+        self.progress += int(np.argmin(ahead))
+        target = self.plan_cells[min(self.progress + self.FOLLOW, len(self.plan_cells) - 1)]
+        return self.inner.controller.command(robot, target, self.inner.info.robot, self.inner.info.time_step)
 
 
 def record_case(job: tuple) -> tuple:
     """One episode of one variant: (record, dataset split)."""
-    name, weights, safety, grid, config, index, visible = job
+    name, weights, mode, grid, config, index, visible = job
     world_config = scenario_world_config(SCENARIO)
     world_config = dataclasses.replace(world_config, robot=dataclasses.replace(world_config.robot, visible=visible))
     scene = make_scene(SCENARIO, "train", index)
-    meta = {"name": name, "weights": weights, "safety": safety, "grid": dataclasses.asdict(grid),
+    meta = {"name": name, "weights": weights, "mode": mode, "grid": dataclasses.asdict(grid),
             "planner": json.loads(json.dumps(dataclasses.asdict(config), default=str))}
-    record = record_episode(World(world_config), planner(weights, grid, safety, config), scene,
+    policy = (CommittedPlanner(weights, grid, config) if mode == "committed"
+              else planner(weights, grid, mode == "check", config))
+    record = record_episode(World(world_config), policy, scene,
                             episode_id=episode_id(name, SCENARIO, "train", index), demonstrator=meta,
                             scenario=SCENARIO, split="train", index=index, known_map=True)
     split = assign_split(int(scene.seed), 0)
@@ -76,7 +119,7 @@ def record_case(job: tuple) -> tuple:
 def collect(args: argparse.Namespace) -> None:
     _, grid, config = planner_from_args(args)
     variants = [parse_variant(v) for v in args.variant]
-    jobs = [(name, weights, safety, grid, config, i, not args.invisible) for name, weights, safety in variants
+    jobs = [(name, weights, mode, grid, config, i, not args.invisible) for name, weights, mode in variants
             for i in range(args.episodes)]
     dataset = DemoDataset.open(Path(args.out) / "demos", create=True)
     with worker_pool(args.workers) as pool:

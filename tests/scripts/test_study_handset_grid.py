@@ -88,22 +88,27 @@ def test_plan_following_a_conflict_averse_plan_avoids_conflicts():
 
 
 def test_planner_demos_are_a_dataset_the_likelihood_reads(tmp_path):
-    """Two variants on one case each: a dataset of two episodes under the variants' names, and one likelihood row
-    per weight and scale."""
+    """Three variants (check, free, committed) on one case each: a dataset of three episodes under the variants'
+    names, and one likelihood row per weight and scale."""
     demos = _study_module("study_planner_demos")
-    assert demos.parse_variant('a8={"arrival_conflict": -8}:free') == ("a8", {"arrival_conflict": -8}, False)
+    assert demos.parse_variant('a8={"arrival_conflict": -8}:free') == ("a8", {"arrival_conflict": -8}, "free")
+    assert demos.parse_variant("a0={}") == ("a0", {}, "check")
+    assert demos.parse_variant("c0=:committed") == ("c0", {}, "committed")
     with pytest.raises(SystemExit, match="NAME=WEIGHTS_JSON"):
         demos.parse_variant("=[]")
     grid = ["--rows", "7", "--behind", "3", "--resolution", "0.5"]
     run = [sys.executable, str(ROOT / "scripts" / "study_planner_demos.py")]
     proc = subprocess.run([*run, "collect", str(tmp_path), *grid, "--variant", "straight={}", "--variant",
-                           'averse={"arrival_conflict": -8}:free', "--episodes", "1", "--workers", "1"],
+                           'averse={"arrival_conflict": -8}:free', "--variant", "kept={}:committed", "--episodes", "1",
+                           "--workers", "1"],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]
     dataset = DemoDataset.open(tmp_path / "demos")
     episodes = [e for split in ("train", "val", "test") for e in dataset.episodes(split)]
     names = sorted(e.meta["demonstrator"]["name"] for e in episodes)
-    assert names == ["averse", "straight"]
+    assert names == ["averse", "kept", "straight"]
+    kept = next(e for e in episodes if e.meta["demonstrator"]["name"] == "kept")
+    assert kept.meta["demonstrator"]["mode"] == "committed" and len(kept.times) > 10
     proc = subprocess.run([*run, "likelihood", str(tmp_path), *grid, "--arrival", "0,-8", "--scale", "1"],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]
