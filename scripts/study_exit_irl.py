@@ -2,7 +2,8 @@
 the demonstrations, then plan on it as learned. A study, not a shipped method (docs/planning.md, "What the
 learning sees").
 
-    python scripts/study_exit_irl.py train DATA OUT.pt [--steps 300] [--moves K] --rows 31 --behind 15 --resolution 0.2
+    python scripts/study_exit_irl.py train DATA OUT.pt [--steps 300] [--moves K | --every 0.25] \
+        --rows 31 --behind 15 --resolution 0.2
     python scripts/study_exit_irl.py eval OUT.pt [--episodes 100] [--invisible] [--planner JSON] [--kp KP]
 
 The model: each cell costs ``c = softplus(net(phi))`` (the reward net of ``solonav train``, five layers), each of the
@@ -10,8 +11,10 @@ four moves 1, and a path ends by leaving through an exit (a cell on the grid's e
 rest of the way to the goal, one per cell. The probability of a cell path from the robot's cell is
 ``exp(-cost) / Z`` over every path that leaves within ``rows + cols`` moves (:func:`soft_to_go` is ``-log Z`` for
 every start). Training maximises the likelihood of the demonstrations' cell paths (the paper's cut: features at a
-grid's entry, path to its exit; ``--moves K``: only their first K moves). ``eval`` plans the hard version of the
-same problem (cheapest path to an exit on c + 1 per move), with and without the check, on the validation cases.
+grid's entry, path to its exit; ``--moves K``: only their first K moves; ``--every S``: a grid every S seconds,
+each scored by the moves until the next, so each move is paired with the map it was made on). ``eval`` plans the
+hard version of the same problem (cheapest path to an exit on c + 1 per move), with and without the check, on the
+validation cases.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
+import math
 import sys
 import time
 from pathlib import Path
@@ -34,13 +38,13 @@ from solonav.eval.benchmark import world_config  # noqa: E402
 from solonav.eval.metrics import aggregate  # noqa: E402
 from solonav.eval.runner import EpisodeSpec, run_episodes  # noqa: E402
 from solonav.eval.tables import fmt  # noqa: E402
-from solonav.features import FeatureStack, LocalGrid  # noqa: E402
-from solonav.features.grid import grid_segments  # noqa: E402
+from solonav.features import FeatureStack, GridPose, LocalGrid  # noqa: E402
+from solonav.features.grid import GridSegment, grid_segments  # noqa: E402
 from solonav.features.layers import LAYERS  # noqa: E402
 from solonav.features.stack import FeatureSpec  # noqa: E402
 from solonav.irl.model import load_reward_model, save_reward_model  # noqa: E402
 from solonav.irl.reward_net import RewardNet, RewardNetConfig  # noqa: E402
-from solonav.irl.samples import segment_episode  # noqa: E402
+from solonav.irl.samples import cells_along, segment_episode, segment_inputs  # noqa: E402
 from solonav.mdp.planning import GridPlan, _descend, _exit_to_go  # noqa: E402
 from solonav.planning.local_planner import SoloPlanner  # noqa: E402
 from solonav.sim.recording import DemoDataset  # noqa: E402
@@ -100,23 +104,45 @@ class ExitSamples:
         return ExitSamples(self.features[index], paths[:, :longest], self.exits[index], self.rest[index])
 
 
-def cut(dataset: DemoDataset, stack: FeatureStack, split: str) -> ExitSamples:
-    """The paper's samples of ``split``, each path cut at its first exit cell; samples whose path ends inside the
-    grid elsewhere (an episode that ended there) are left out."""
+def step_segments(grid: LocalGrid, record, every: int) -> list[GridSegment]:
+    """A grid every ``every`` frames (at the robot, facing the goal), each until the robot leaves it or the next
+    grid is placed: each move paired with the map it was made on."""
+    segments = []
+    for t0 in range(0, len(record.robot_pos) - 1, every):
+        position = record.robot_pos[t0]
+        to_goal = record.robot_goal - position
+        pose = GridPose(float(position[0]), float(position[1]), math.atan2(to_goal[1], to_goal[0]))
+        outside = np.flatnonzero(~grid.inside(grid.world_to_cell(record.robot_pos[t0:t0 + every + 1], pose)))
+        segments.append(GridSegment(t0, t0 + int(outside[0]) if len(outside) else t0 + every, pose))
+    return segments
+
+
+def cut(dataset: DemoDataset, stack: FeatureStack, split: str, every: int = 0) -> ExitSamples:
+    """The samples of ``split``, each path cut at its first exit cell. ``every`` 0: the paper's cut (features at a
+    grid's entry, path to its exit; a path that ends inside the grid elsewhere, an episode that ended there, is
+    left out); ``every`` k: :func:`step_segments`, whose paths are the start of a path (scored by their moves)."""
     features, paths, exits, rests = [], [], [], []
     for record in dataset.episodes(split):
-        poses = {s.start: s.pose for s in grid_segments(stack.grid, record.robot_pos, record.robot_goal)}
-        for sample in segment_episode(record, stack):
-            exit_mask, rest = exit_maps(stack.grid, poses[sample.t_start], record.robot_goal)
-            on_exit = np.flatnonzero(exit_mask.reshape(-1)[sample.path])
-            if not exit_mask.reshape(-1)[sample.path[-1]]:
+        if every:
+            pairs = []
+            for segment in step_segments(stack.grid, record, every):
+                path = np.array(cells_along(stack.grid, segment.pose, record.robot_pos[segment.start:segment.end + 1]))
+                if len(path) >= 2:
+                    pairs.append((segment.pose, stack.compute(segment_inputs(record, segment)), path))
+        else:
+            poses = {s.start: s.pose for s in grid_segments(stack.grid, record.robot_pos, record.robot_goal)}
+            pairs = [(poses[s.t_start], s.features, s.path) for s in segment_episode(record, stack)]
+        for pose, phi, path in pairs:
+            exit_mask, rest = exit_maps(stack.grid, pose, record.robot_goal)
+            on_exit = np.flatnonzero(exit_mask.reshape(-1)[path])
+            if not every and not exit_mask.reshape(-1)[path[-1]]:
                 continue
-            features.append(sample.features.astype(np.float32))
-            paths.append(sample.path[:on_exit[0] + 1])
+            features.append(phi.astype(np.float32))
+            paths.append(path[:on_exit[0] + 1] if len(on_exit) else path)
             exits.append(exit_mask)
             rests.append(rest.astype(np.float32))
     if not paths:
-        raise SystemExit(f"{dataset.root} has no {split} samples whose path ends at an exit")
+        raise SystemExit(f"{dataset.root} has no {split} samples")
     padded = np.full((len(paths), max(map(len, paths))), -1)
     for k, path in enumerate(paths):
         padded[k, :len(path)] = path
@@ -156,27 +182,29 @@ def train(args: argparse.Namespace) -> None:
     rng = np.random.default_rng(args.seed)
     stack = FeatureStack(grid, [LAYERS[name]() for name in LAYER_NAMES])
     dataset = DemoDataset.open(args.data)
-    train_set, val_set = cut(dataset, stack, "train"), cut(dataset, stack, "val")
+    every = round(args.every / 0.25)  # CrowdNav's time step
+    train_set, val_set = cut(dataset, stack, "train", every), cut(dataset, stack, "val", every)
+    moves = args.moves or (train_set.paths.shape[1] if every else 0)  # a step's path is the start of a path
     print(f"{len(train_set.paths)} training, {len(val_set.paths)} validation samples", flush=True)
     net = RewardNet(RewardNetConfig(in_channels=len(stack.spec.channels)))
     optimizer = torch.optim.Adam(net.parameters(), lr=3e-3, weight_decay=1e-4)
     start = time.time()
     for _ in range(args.steps):
         batch = train_set.take(rng.choice(len(train_set.paths), 32))
-        ll, counted = log_likelihoods(F.softplus(net(batch.features)), batch, args.moves)
+        ll, counted = log_likelihoods(F.softplus(net(batch.features)), batch, moves)
         loss = -ll.sum() / counted.sum()
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
     with torch.no_grad():
-        ll, counted = log_likelihoods(F.softplus(net(val_set.features)), val_set, args.moves)
+        ll, counted = log_likelihoods(F.softplus(net(val_set.features)), val_set, moves)
         channel = stack.spec.channels.index("arrival_conflict")
         on, off = val_set.features.clone(), val_set.features.clone()
         on[:, channel], off[:, channel] = -1.0, 0.0
         conflict, clear = F.softplus(net(on)).mean().item(), F.softplus(net(off)).mean().item()
     metrics = {"val_nll_per_move": float(-ll.sum() / counted.sum()), "cell_cost_conflict": conflict,
                "cell_cost_clear": clear, "train_seconds": time.time() - start, "steps": args.steps,
-               "moves": args.moves, "data_digest": dataset.digest()}
+               "moves": args.moves, "every": args.every, "data_digest": dataset.digest()}
     save_reward_model(args.out, net, stack.spec, metrics=metrics, command="python " + " ".join(sys.argv))
     print(f"validation NLL per move {metrics['val_nll_per_move']:.4f}; mean cell cost with every cell a conflict "
           f"{conflict:.3f}, with none {clear:.3f} (a move costs 1); {metrics['train_seconds']:.0f} s")
@@ -225,6 +253,8 @@ def main() -> int:
     p_train.add_argument("out")
     p_train.add_argument("--steps", type=int, default=300)
     p_train.add_argument("--moves", type=int, default=0, help="only the first K moves' likelihood (0: the path)")
+    p_train.add_argument("--every", type=float, default=0.0, metavar="SECONDS",
+                         help="a sample every SECONDS (0.25: every step) instead of one per grid")
     p_train.add_argument("--seed", type=int, default=0)
     p_eval = sub.add_parser("eval")
     p_eval.add_argument("model")

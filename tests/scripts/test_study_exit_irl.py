@@ -121,3 +121,26 @@ def test_the_planner_plans_the_learned_cost_to_the_exit_toward_the_goal(tmp_path
     assert np.allclose(reward, -math.log(2))  # softplus(0)
     assert plan.path[0] == grid.robot_cell and plan.path[-1] == (0, grid.robot_cell[1])
     assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in itertools.pairwise(plan.path))
+
+
+def test_samples_every_step_pair_each_move_with_its_own_map(tmp_path):
+    """A robot driving straight at its goal at 1 m/s: cut every 0.5 s on cells of 0.5 m, each sample is one cell
+    forward from the robot's cell, on the map of that moment; the paper's cut runs on to the grid's far edge."""
+    from solonav.features import FeatureStack, LocalGrid
+    from solonav.features.layers import LAYERS
+    from solonav.sim.recording import DemoDataset
+    from tests.sim.test_recording import straight_record
+
+    study = _study()
+    grid = LocalGrid(7, 7, 0.5, 3)
+    stack = FeatureStack(grid, [LAYERS[name]() for name in study.LAYER_NAMES])
+    dataset = DemoDataset.open(tmp_path / "ds", create=True)
+    dataset.add(straight_record(steps=12, jolt_at=None), "train")
+    robot, ahead = grid.robot_state, grid.robot_state - grid.cols
+    every = study.cut(dataset, stack, "train", every=2)
+    assert every.paths.tolist() == [[robot, ahead]] * 6
+    people = stack.spec.channels.index("arrival_conflict")
+    # the person stands 2.1 m ahead of the start: 1.6 m ahead at the second sample, 0.6 m at the fourth
+    assert every.features[1, people].min() == -1 and not torch.equal(every.features[1], every.features[3])
+    paper = study.cut(dataset, stack, "train")
+    assert paper.paths[0].tolist() == [robot - k * grid.cols for k in range(grid.robot_row + 1)]
