@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import math
 import sys
 import time
 from pathlib import Path
@@ -38,13 +37,13 @@ from solonav.eval.benchmark import world_config  # noqa: E402
 from solonav.eval.metrics import aggregate  # noqa: E402
 from solonav.eval.runner import EpisodeSpec, run_episodes  # noqa: E402
 from solonav.eval.tables import fmt  # noqa: E402
-from solonav.features import FeatureStack, GridPose, LocalGrid  # noqa: E402
-from solonav.features.grid import GridSegment, grid_segments  # noqa: E402
+from solonav.features import FeatureStack, LocalGrid  # noqa: E402
+from solonav.features.grid import grid_segments  # noqa: E402
 from solonav.features.layers import LAYERS  # noqa: E402
 from solonav.features.stack import FeatureSpec  # noqa: E402
 from solonav.irl.model import load_reward_model, save_reward_model  # noqa: E402
 from solonav.irl.reward_net import RewardNet, RewardNetConfig  # noqa: E402
-from solonav.irl.samples import cells_along, segment_episode, segment_inputs  # noqa: E402
+from solonav.irl.samples import cells_along, segment_inputs, time_step  # noqa: E402
 from solonav.mdp.planning import GridPlan, _descend, _exit_to_go  # noqa: E402
 from solonav.planning.local_planner import SoloPlanner  # noqa: E402
 from solonav.sim.recording import DemoDataset  # noqa: E402
@@ -104,40 +103,21 @@ class ExitSamples:
         return ExitSamples(self.features[index], paths[:, :longest], self.exits[index], self.rest[index])
 
 
-def step_segments(grid: LocalGrid, record, every: int) -> list[GridSegment]:
-    """A grid every ``every`` frames (at the robot, facing the goal), each until the robot leaves it or the next
-    grid is placed: each move paired with the map it was made on."""
-    segments = []
-    for t0 in range(0, len(record.robot_pos) - 1, every):
-        position = record.robot_pos[t0]
-        to_goal = record.robot_goal - position
-        pose = GridPose(float(position[0]), float(position[1]), math.atan2(to_goal[1], to_goal[0]))
-        outside = np.flatnonzero(~grid.inside(grid.world_to_cell(record.robot_pos[t0:t0 + every + 1], pose)))
-        segments.append(GridSegment(t0, t0 + int(outside[0]) if len(outside) else t0 + every, pose))
-    return segments
-
-
-def cut(dataset: DemoDataset, stack: FeatureStack, split: str, every: int = 0) -> ExitSamples:
+def cut(dataset: DemoDataset, stack: FeatureStack, split: str, every: float = 0.0) -> ExitSamples:
     """The samples of ``split``, each path cut at its first exit cell. ``every`` 0: the paper's cut (features at a
     grid's entry, path to its exit; a path that ends inside the grid elsewhere, an episode that ended there, is
-    left out); ``every`` k: :func:`step_segments`, whose paths are the start of a path (scored by their moves)."""
+    left out); ``every`` S seconds: a grid every S seconds (``grid_segments(every=...)``), whose paths are the start
+    of a path (scored by their moves)."""
     features, paths, exits, rests = [], [], [], []
     for record in dataset.episodes(split):
-        if every:
-            pairs = []
-            for segment in step_segments(stack.grid, record, every):
-                path = np.array(cells_along(stack.grid, segment.pose, record.robot_pos[segment.start:segment.end + 1]))
-                if len(path) >= 2:
-                    pairs.append((segment.pose, stack.compute(segment_inputs(record, segment)), path))
-        else:
-            poses = {s.start: s.pose for s in grid_segments(stack.grid, record.robot_pos, record.robot_goal)}
-            pairs = [(poses[s.t_start], s.features, s.path) for s in segment_episode(record, stack)]
-        for pose, phi, path in pairs:
-            exit_mask, rest = exit_maps(stack.grid, pose, record.robot_goal)
-            on_exit = np.flatnonzero(exit_mask.reshape(-1)[path])
-            if not every and not exit_mask.reshape(-1)[path[-1]]:
+        frames = round(every / time_step(record))
+        for segment in grid_segments(stack.grid, record.robot_pos, record.robot_goal, every=frames):
+            path = np.array(cells_along(stack.grid, segment.pose, record.robot_pos[segment.start:segment.end + 1]))
+            exit_mask, rest = exit_maps(stack.grid, segment.pose, record.robot_goal)
+            if len(path) < 2 or (not frames and not exit_mask.reshape(-1)[path[-1]]):
                 continue
-            features.append(phi.astype(np.float32))
+            on_exit = np.flatnonzero(exit_mask.reshape(-1)[path])
+            features.append(stack.compute(segment_inputs(record, segment)).astype(np.float32))
             paths.append(path[:on_exit[0] + 1] if len(on_exit) else path)
             exits.append(exit_mask)
             rests.append(rest.astype(np.float32))
@@ -182,9 +162,8 @@ def train(args: argparse.Namespace) -> None:
     rng = np.random.default_rng(args.seed)
     stack = FeatureStack(grid, [LAYERS[name]() for name in LAYER_NAMES])
     dataset = DemoDataset.open(args.data)
-    every = round(args.every / 0.25)  # CrowdNav's time step
-    train_set, val_set = cut(dataset, stack, "train", every), cut(dataset, stack, "val", every)
-    moves = args.moves or (train_set.paths.shape[1] if every else 0)  # a step's path is the start of a path
+    train_set, val_set = cut(dataset, stack, "train", args.every), cut(dataset, stack, "val", args.every)
+    moves = args.moves or (train_set.paths.shape[1] if args.every else 0)  # a step's path is the start of a path
     print(f"{len(train_set.paths)} training, {len(val_set.paths)} validation samples", flush=True)
     net = RewardNet(RewardNetConfig(in_channels=len(stack.spec.channels)))
     optimizer = torch.optim.Adam(net.parameters(), lr=3e-3, weight_decay=1e-4)

@@ -28,6 +28,7 @@ from solonav.planning.handset import handset_policy
 from solonav.planning.local_planner import LocalPlannerConfig, SoloPlanner
 
 LAYER_NAMES = ("goal_distance", "obstacles", "predicted_trajectories", "social_distance", "arrival_conflict")
+CONFLICT = -0.5  # arrival_conflict is -1 on a conflict and 0 where there is none: below this, a conflict cell
 BASE_WEIGHTS = {"goal_distance": 1.0, "free": 0.0, "unknown": 1.0, "occupied": 0.5, "predicted_path": 0.0,
                 "social_distance": 0.0, "arrival_conflict": 0.0}
 

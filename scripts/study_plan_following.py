@@ -21,14 +21,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from study_handset_grid import add_planner_arguments, planner, planner_from_args  # noqa: E402
+from study_handset_grid import CONFLICT, add_planner_arguments, planner, planner_from_args  # noqa: E402
 
 from solonav.sim.scenarios import make_scene  # noqa: E402
 from solonav.sim.world import World, scenario_world_config  # noqa: E402
 
 PLAN_CELLS = 5  # the plan's cells after the robot's own
 FOLLOW_STEPS = 4  # the steps after this one whose cells are compared (1 s at CrowdNav's 0.25 s)
-CONFLICT = -0.5  # the layer is -1 on a conflict and 0 where there is none
 
 
 def conflict_fractions(weights: dict, grid, config, split: str, episodes: int, visible: bool) -> dict[str, float]:

@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from study_handset_grid import BASE_WEIGHTS, LAYER_NAMES, add_planner_arguments, planner, planner_from_args  # noqa: E402
+from study_handset_grid import BASE_WEIGHTS, CONFLICT, LAYER_NAMES, add_planner_arguments, planner, planner_from_args  # noqa: E402
 
 from solonav.demos.collect import episode_id  # noqa: E402
 from solonav.features import FeatureStack  # noqa: E402
@@ -74,12 +74,13 @@ class CommittedPlanner:
     def __init__(self, weights: dict, grid, config) -> None:
         self.inner = planner(weights, grid, False, config)
         self.name, self.grid = "committed", grid
-        self.plan_cells: np.ndarray | None = None
+        self.plan_cells: np.ndarray | None = None  # this grid's plan, world points, and how far along it we are
+        self.progress = 0
         self.pose = None
 
     def reset(self, info) -> None:
         self.inner.reset(info)
-        self.plan_cells = None
+        self.plan_cells, self.progress = None, 0
 
     def act(self, observation):
         robot = observation.robot
@@ -141,10 +142,10 @@ def likelihood(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|")
     for name in names:
         own = [s for s in samples if s.demonstrator == name]
-        conflict = [s.features[channel].reshape(-1)[s.path] < -0.5 for s in own]
+        conflict = [s.features[channel].reshape(-1)[s.path] < CONFLICT for s in own]
         early = np.mean([c[1:1 + EARLY].mean() for c in conflict if len(c) > 1])
         late = np.mean([c[1 + EARLY:].mean() for c in conflict if len(c) > 1 + EARLY])
-        grid_share = np.mean([(s.features[channel] < -0.5).mean() for s in own])
+        grid_share = np.mean([(s.features[channel] < CONFLICT).mean() for s in own])
         print(f"| {name} | {len(own)} | {early:.3f} | {late:.3f} | {grid_share:.3f} |")
     print("\nmean log-likelihood of each demonstrator's paths under the hand-set reward")
     print("| arrival weight | scale | " + " | ".join(names) + " |")

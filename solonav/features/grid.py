@@ -154,16 +154,20 @@ class GridSegment:
 
 
 def grid_segments(grid: LocalGrid, robot_pos: np.ndarray, goal: np.ndarray, headings: np.ndarray | None = None,
-                  frame: str = "goal") -> list[GridSegment]:
+                  frame: str = "goal", every: int = 0) -> list[GridSegment]:
     """Cut a robot path ``(T, 2)`` into grid segments, the paper's way.
 
     A grid is placed at the robot (facing the ``goal``, or its heading with ``frame="heading"``); the segment
     lasts until the first frame the robot is outside it (or the last frame), where the next grid is placed.
+    ``every`` k > 0: a grid every k frames instead, each lasting until the robot leaves it or the next is placed
+    (so each move is paired with the grid of the moment it was made).
     """
     if frame not in ("goal", "heading"):
         raise ConfigError(f"frame must be 'goal' or 'heading', got {frame!r}")
     if frame == "heading" and headings is None:
         raise ConfigError("frame='heading' needs the robot's headings")
+    if not isinstance(every, int | np.integer) or isinstance(every, bool) or every < 0:
+        raise ConfigError(f"every must be a whole number of frames >= 0, got {every!r}")
     robot_pos = np.asarray(robot_pos, dtype=float)
     goal = np.asarray(goal, dtype=float)
     n_frames = len(robot_pos)
@@ -174,9 +178,9 @@ def grid_segments(grid: LocalGrid, robot_pos: np.ndarray, goal: np.ndarray, head
         to_goal = goal - pos
         yaw = math.atan2(to_goal[1], to_goal[0]) if frame == "goal" else float(headings[t0])
         pose = GridPose(float(pos[0]), float(pos[1]), yaw)
-        outside = np.flatnonzero(~grid.inside(grid.world_to_cell(robot_pos[t0:], pose)))
-        t_exit = t0 + int(outside[0]) if len(outside) else n_frames - 1
+        last = min(t0 + every, n_frames - 1) if every else n_frames - 1
+        outside = np.flatnonzero(~grid.inside(grid.world_to_cell(robot_pos[t0:last + 1], pose)))
+        t_exit = t0 + int(outside[0]) if len(outside) else last
         segments.append(GridSegment(t0, t_exit, pose))
-        t0 = max(t_exit, t0 + 1)
+        t0 = t0 + every if every else max(t_exit, t0 + 1)
     return segments
-

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from solonav.features import FeatureStack, GridPose, LocalGrid
+from solonav.features.grid import grid_segments
 from solonav.irl.samples import cells_along, segment_episode
+from solonav.utils.validation import ConfigError
 from tests.sim.test_recording import straight_record
 
 GRID = LocalGrid(3, 3, 1.0)
@@ -23,6 +25,21 @@ def test_segments_by_hand():
     assert first.sudden == 1 and first.svcr == pytest.approx(0.4)
     assert first.features.shape == (6, 3, 3)
     assert samples[1].t_start == 10 and samples[1].sudden == 0
+
+
+def test_segments_every_k_frames_by_hand():
+    """A grid every 3 frames: each lasts until the next is placed (the robot, 0.25 m a frame, stays inside a 3 x 3
+    grid of 1 m for 10 frames) or the robot leaves it (1 x 1 of 1 m: after 2 frames, 0.5 m ahead)."""
+    record = straight_record(steps=10)
+    segments = grid_segments(GRID, record.robot_pos, record.robot_goal, every=3)
+    assert [(s.start, s.end) for s in segments] == [(0, 3), (3, 6), (6, 9), (9, 10)]
+    assert [s.pose.y for s in segments] == [-4.0, -3.25, -2.5, -1.75]
+    tiny = grid_segments(LocalGrid(1, 1, 1.0), record.robot_pos, record.robot_goal, every=3)
+    assert [(s.start, s.end) for s in tiny][:2] == [(0, 2), (3, 5)]
+    assert grid_segments(GRID, record.robot_pos, record.robot_goal) == grid_segments(
+        GRID, record.robot_pos, record.robot_goal, every=0)
+    with pytest.raises(ConfigError, match="every must be a whole number of frames >= 0, got -1"):
+        grid_segments(GRID, record.robot_pos, record.robot_goal, every=-1)
 
 
 def test_no_disturbance_gives_zero_svcr():

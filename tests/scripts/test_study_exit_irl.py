@@ -137,7 +137,7 @@ def test_samples_every_step_pair_each_move_with_its_own_map(tmp_path):
     dataset = DemoDataset.open(tmp_path / "ds", create=True)
     dataset.add(straight_record(steps=12, jolt_at=None), "train")
     robot, ahead = grid.robot_state, grid.robot_state - grid.cols
-    every = study.cut(dataset, stack, "train", every=2)
+    every = study.cut(dataset, stack, "train", every=0.5)
     assert every.paths.tolist() == [[robot, ahead]] * 6
     people = stack.spec.channels.index("arrival_conflict")
     # the person stands 2.1 m ahead of the start: 1.6 m ahead at the second sample, 0.6 m at the fourth
